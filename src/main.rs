@@ -1,0 +1,7 @@
+//! The floodsph command line: `run`, `validate` (and `serve`, `bench`).
+
+mod cli;
+
+fn main() -> std::process::ExitCode {
+    cli::main()
+}
