@@ -1,25 +1,50 @@
-//! The floodsph scenario format, version 1 (see SCENARIO.md in the repository).
+//! The floodsph scenario format, version 1 (see `SCENARIO.md` in the repository).
 //!
-//! [`parse`] reads a JSON document into [`Scenario`] and validates it; [`prepare`] loads its
-//! terrain and Manning fields into the [`Prepared`] model the solver consumes. Every error names
-//! the offending field by its JSON path (`boundaries[1].discharge[3]`).
+//! [`parse`] reads a JSON document into [`Scenario`] and [`validate`]s it; [`prepare`] loads its
+//! terrain and Manning fields into the [`Prepared`] model the solver consumes and checks what
+//! depends on the domain. Every error names the offending field by its JSON path
+//! (`boundaries[1].discharge[3]`, no leading dot; `""` for the document itself).
+//!
+//! Choices made where `SCENARIO.md` is silent (the rules themselves are listed in [`validate`]
+//! and [`prepare`]):
+//! - A number JSON cannot hold as an `f64` (`1e999`) is an [`ErrorKind::Invalid`] value at its
+//!   path, not a syntax error: the document is JSON.
+//! - `null` for an optional field means the field is absent.
+//! - The first error found is reported; checks run in document order.
 
+mod ascii_grid;
+mod domain;
 mod model;
+mod series;
 mod types;
+mod validate;
 
+pub use ascii_grid::{parse_ascii_grid, AsciiGridError};
 pub use model::*;
+pub use series::{series_at, series_integral};
 pub use types::*;
+pub use validate::{validate, CFL_RANGE, MAX_OUTPUT_STEPS, SMOOTHING_RATIO_RANGE};
 
+use std::fmt;
 use std::path::Path;
 
 /// Why a scenario was refused.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{path}: {message}")]
 pub struct ScenarioError {
     pub kind: ErrorKind,
     /// JSON path of the offending field (`""` for the document itself).
     pub path: String,
     pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.path.is_empty() {
+            f.write_str(&self.message)
+        } else {
+            write!(f, "{}: {}", self.path, self.message)
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -49,87 +74,54 @@ pub enum FileAccess<'a> {
     RelativeTo(&'a Path),
 }
 
-/// Parse and validate a scenario document.
+/// Parse and validate a scenario document (no files are read; see [`prepare`] for the checks
+/// that need the terrain).
 pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    let scenario: Scenario = serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let kind = match inner.classify() {
-            serde_json::error::Category::Data => ErrorKind::Invalid,
-            _ => ErrorKind::Syntax,
-        };
-        ScenarioError {
-            kind,
-            path: if path == "." { String::new() } else { path },
-            message: inner.to_string(),
+    let result: Result<Scenario, _> = serde_path_to_error::deserialize(&mut *de);
+    let scenario = match result {
+        Ok(s) => match de.end() {
+            Ok(()) => s,
+            Err(e) => return Err(syntax_error(String::new(), &e)),
+        },
+        Err(e) => {
+            let path = e.path().to_string();
+            // `.` is the root; `?` an unknown place (the text ended early, say).
+            let path = if path == "." || path == "?" {
+                String::new()
+            } else {
+                path
+            };
+            let inner = e.into_inner();
+            // serde_json reports some errors in valid JSON as syntax errors (a number out of
+            // `f64` range, say). Whether the text is JSON at all is decided by a purely
+            // syntactic pass: `IgnoredAny` checks no ranges.
+            if let Err(syntax) = serde_json::from_str::<serde::de::IgnoredAny>(text) {
+                let path = if inner.is_data() { String::new() } else { path };
+                return Err(syntax_error(path, &syntax));
+            }
+            return Err(ScenarioError::invalid(path, data_message(&inner)));
         }
-    })?;
+    };
     validate(&scenario)?;
     Ok(scenario)
 }
 
-/// Checks that need no terrain: types, ranges, series, names.
-pub fn validate(_scenario: &Scenario) -> Result<(), ScenarioError> {
-    Ok(())
+fn syntax_error(path: String, e: &serde_json::Error) -> ScenarioError {
+    ScenarioError {
+        kind: ErrorKind::Syntax,
+        path,
+        message: format!("invalid JSON: {e}"),
+    }
 }
 
-/// Load terrain and Manning fields and check everything that depends on the domain.
-pub fn prepare(scenario: &Scenario, _files: FileAccess<'_>) -> Result<Prepared, ScenarioError> {
-    let bed = match &scenario.terrain {
-        Terrain::Plane(p) => {
-            if scenario.dimensions == 1 {
-                Bed::Plane {
-                    xmin: p.extent[0],
-                    ymin: 0.0,
-                    xmax: p.extent[1],
-                    ymax: 0.0,
-                    z0: p.z0,
-                    slope_x: p.slope_x,
-                    slope_y: 0.0,
-                }
-            } else {
-                Bed::Plane {
-                    xmin: p.extent[0],
-                    ymin: p.extent[1],
-                    xmax: p.extent[2],
-                    ymax: p.extent[3],
-                    z0: p.z0,
-                    slope_x: p.slope_x,
-                    slope_y: p.slope_y,
-                }
-            }
-        }
-        Terrain::Profile(p) => Bed::Profile {
-            x: p.x.clone(),
-            z: p.z.clone(),
-        },
-        Terrain::Grid(g) => Bed::Grid(Grid {
-            x0: g.x0,
-            y0: g.y0,
-            cell_size: g.cell_size,
-            ncols: g.ncols,
-            nrows: g.nrows,
-            values: g.z.iter().map(|v| v.unwrap_or(f64::NAN)).collect(),
-        }),
-        _ => return Err(ScenarioError::invalid("terrain", "not supported yet")),
-    };
-    let manning = match &scenario.manning {
-        Manning::Uniform(n) => ManningField::Uniform(*n),
-        Manning::Grid(_) => return Err(ScenarioError::invalid("manning", "not supported yet")),
-    };
-    Ok(Prepared {
-        scenario: scenario.clone(),
-        bed,
-        manning,
-        output_interval_s: scenario
-            .output
-            .interval_s
-            .unwrap_or(scenario.duration_s / 100.0),
-        channel_width_m: if scenario.dimensions == 1 {
-            scenario.channel.as_ref().map_or(1.0, |c| c.width_m)
-        } else {
-            1.0
-        },
-    })
+/// serde's message, made plain where it is cryptic for a reader of the scenario.
+fn data_message(e: &serde_json::Error) -> String {
+    let message = e.to_string();
+    if message.starts_with("number out of range") {
+        return format!("{message} (not a finite number)");
+    }
+    message
 }
+
+pub use domain::prepare;

@@ -23,12 +23,43 @@ impl Grid {
         self.values[(self.nrows - 1 - row_from_south) * self.ncols + col]
     }
 
+    /// Value at column `col` and row `row_from_south`, `None` off the grid.
+    #[inline]
+    pub fn get(&self, col: usize, row_from_south: usize) -> Option<f64> {
+        if col >= self.ncols || row_from_south >= self.nrows {
+            return None;
+        }
+        self.values
+            .get((self.nrows - 1 - row_from_south) * self.ncols + col)
+            .copied()
+    }
+
+    /// Whether the cell (signed indices: off the grid is outside) is inside the domain.
+    #[inline]
+    pub fn is_domain_cell(&self, col: isize, row_from_south: isize) -> bool {
+        col >= 0
+            && row_from_south >= 0
+            && self
+                .get(col as usize, row_from_south as usize)
+                .is_some_and(|v| !v.is_nan())
+    }
+
+    /// Centre of the cell (col, row from south).
+    #[inline]
+    pub fn cell_centre(&self, col: usize, row_from_south: usize) -> (f64, f64) {
+        (
+            self.x0 + (col as f64 + 0.5) * self.cell_size,
+            self.y0 + (row_from_south as f64 + 0.5) * self.cell_size,
+        )
+    }
+
     /// The cell (col, row from south) containing the point, if the point lies on the grid.
     #[inline]
     pub fn cell_of(&self, x: f64, y: f64) -> Option<(usize, usize)> {
         let fx = (x - self.x0) / self.cell_size;
         let fy = (y - self.y0) / self.cell_size;
-        if fx < 0.0 || fy < 0.0 {
+        // Written so that NaN coordinates are off the grid too.
+        if !(fx >= 0.0 && fy >= 0.0) {
             return None;
         }
         let (c, r) = (fx as usize, fy as usize);
@@ -59,6 +90,16 @@ impl Grid {
     pub fn ymax(&self) -> f64 {
         self.y0 + self.cell_size * self.nrows as f64
     }
+
+    /// `(xmin, ymin, xmax, ymax)` of the whole grid, NODATA cells included.
+    pub fn extent(&self) -> (f64, f64, f64, f64) {
+        (self.x0, self.y0, self.xmax(), self.ymax())
+    }
+
+    /// Number of cells inside the domain (not NaN).
+    pub fn domain_cell_count(&self) -> usize {
+        self.values.iter().filter(|v| !v.is_nan()).count()
+    }
 }
 
 /// Bed elevation.
@@ -80,11 +121,96 @@ pub enum Bed {
     Profile { x: Vec<f64>, z: Vec<f64> },
 }
 
+impl Bed {
+    /// `(xmin, ymin, xmax, ymax)` of the domain's bounding rectangle (a grid's whole extent,
+    /// NODATA margins included; 1D: ymin = ymax = 0).
+    pub fn extent(&self) -> (f64, f64, f64, f64) {
+        match self {
+            Bed::Grid(g) => g.extent(),
+            Bed::Plane {
+                xmin,
+                ymin,
+                xmax,
+                ymax,
+                ..
+            } => (*xmin, *ymin, *xmax, *ymax),
+            Bed::Profile { x, .. } => (
+                x.first().copied().unwrap_or(0.0),
+                0.0,
+                x.last().copied().unwrap_or(0.0),
+                0.0,
+            ),
+        }
+    }
+
+    /// The grid's cell size (a plane or profile has none).
+    pub fn cell_size(&self) -> Option<f64> {
+        match self {
+            Bed::Grid(g) => Some(g.cell_size),
+            _ => None,
+        }
+    }
+
+    /// Whether the point lies in the domain (edges included). 1D beds ignore `y`.
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        match self {
+            Bed::Grid(g) => g.contains(x, y),
+            Bed::Plane {
+                xmin,
+                ymin,
+                xmax,
+                ymax,
+                ..
+            } => {
+                let in_y = (ymin == ymax) || (*ymin <= y && y <= *ymax);
+                *xmin <= x && x <= *xmax && in_y
+            }
+            Bed::Profile { .. } => {
+                let (xmin, _, xmax, _) = self.extent();
+                xmin <= x && x <= xmax
+            }
+        }
+    }
+
+    /// Bed elevation at a point, `None` outside the domain. A grid gives the value of the cell
+    /// containing the point (piecewise constant; the solver may interpolate as it likes); a
+    /// profile is linear between its points; 1D beds ignore `y`.
+    pub fn elevation(&self, x: f64, y: f64) -> Option<f64> {
+        if !self.contains(x, y) {
+            return None;
+        }
+        match self {
+            Bed::Grid(g) => g.cell_of(x, y).and_then(|(c, r)| g.get(c, r)),
+            Bed::Plane {
+                xmin,
+                ymin,
+                ymax,
+                z0,
+                slope_x,
+                slope_y,
+                ..
+            } => {
+                let dy = if ymin == ymax { 0.0 } else { y - ymin };
+                Some(z0 + slope_x * (x - xmin) + slope_y * dy)
+            }
+            Bed::Profile { x: xs, z } => {
+                let i = xs
+                    .partition_point(|&xi| xi <= x)
+                    .clamp(1, xs.len().max(2) - 1);
+                let (x0, x1) = (*xs.get(i - 1)?, *xs.get(i)?);
+                let (z0, z1) = (*z.get(i - 1)?, *z.get(i)?);
+                Some(z0 + (z1 - z0) * (x - x0) / (x1 - x0))
+            }
+        }
+    }
+}
+
 /// Manning's n over the domain.
 #[derive(Debug, Clone, PartialEq)]
 pub enum ManningField {
     Uniform(f64),
-    /// NaN cells take the nearest defined value's role of "outside": n = 0 there.
+    /// A grid of its own. [`crate::prepare`] checks that it has a value under every part of the
+    /// domain; off the grid or in a NaN cell, [`ManningField::at`] gives 0.
     Grid(Grid),
 }
 

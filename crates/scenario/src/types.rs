@@ -61,7 +61,7 @@ pub struct Profile {
 
 /// Bed elevation: exactly one form.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", try_from = "RawTerrain")]
 pub enum Terrain {
     Grid(InlineGrid),
     AsciiGrid(String),
@@ -77,15 +77,19 @@ pub struct Channel {
 }
 
 /// Manning's n: one number, or a grid of its own.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+///
+/// Deserialized by hand (not `untagged`) so that a bad grid keeps its JSON path and a wrong type
+/// says what was expected.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum Manning {
     Uniform(f64),
     Grid(ManningGrid),
 }
 
+/// A Manning grid: exactly one form.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(rename_all = "snake_case", try_from = "RawManningGrid")]
 pub enum ManningGrid {
     Grid(InlineGrid),
     AsciiGrid(String),
@@ -112,8 +116,8 @@ pub struct WaterRegion {
 /// A piecewise-linear time series `[[t, value], ...]`, constant after its last point.
 pub type Series = Vec<[f64; 2]>;
 
-/// A number or a time series.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A number or a time series. Deserialized by hand (not `untagged`), like [`Manning`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum ValueOrSeries {
     Constant(f64),
@@ -121,8 +125,16 @@ pub enum ValueOrSeries {
 }
 
 /// An open boundary on the domain's edge (2D: `segment`; 1D: `x`, an end of the channel).
+///
+/// Deserialized through a flat struct rather than serde's internally tagged enum, which buffers
+/// the object and so loses the JSON path of errors inside it (`boundaries[1].discharge[3]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(
+    tag = "type",
+    rename_all = "snake_case",
+    deny_unknown_fields,
+    try_from = "RawBoundary"
+)]
 pub enum Boundary {
     Inflow {
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -223,5 +235,305 @@ impl Numerics {
 impl Output {
     pub fn wet_depth_m(&self) -> f64 {
         self.wet_depth_m.unwrap_or(0.01)
+    }
+}
+
+impl Boundary {
+    pub fn kind(&self) -> BoundaryKind {
+        match self {
+            Boundary::Inflow { .. } => BoundaryKind::Inflow,
+            Boundary::Outflow { .. } => BoundaryKind::Outflow,
+            Boundary::Level { .. } => BoundaryKind::Level,
+            Boundary::Free { .. } => BoundaryKind::Free,
+        }
+    }
+
+    /// The segment (2D).
+    pub fn segment(&self) -> Option<&[[f64; 2]; 2]> {
+        match self {
+            Boundary::Inflow { segment, .. }
+            | Boundary::Outflow { segment, .. }
+            | Boundary::Level { segment, .. }
+            | Boundary::Free { segment, .. } => segment.as_ref(),
+        }
+    }
+
+    /// The position along the channel (1D).
+    pub fn x(&self) -> Option<f64> {
+        match self {
+            Boundary::Inflow { x, .. }
+            | Boundary::Outflow { x, .. }
+            | Boundary::Level { x, .. }
+            | Boundary::Free { x, .. } => *x,
+        }
+    }
+}
+
+/// The `type` of a boundary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundaryKind {
+    Inflow,
+    Outflow,
+    Level,
+    Free,
+}
+
+impl BoundaryKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundaryKind::Inflow => "inflow",
+            BoundaryKind::Outflow => "outflow",
+            BoundaryKind::Level => "level",
+            BoundaryKind::Free => "free",
+        }
+    }
+}
+
+// ---- Hand-written deserialization -------------------------------------------------------------
+//
+// The raw structs below are what serde derives against (with `deny_unknown_fields`, so serde's
+// own messages name unknown and missing fields, and serde_path_to_error keeps the path into
+// them); `TryFrom` then checks the "exactly one of" rules that derive cannot express.
+
+/// Names of the present fields among `(name, present)`, for "exactly one of" messages.
+fn one_of(context: &str, fields: &[(&str, bool)]) -> Result<usize, String> {
+    let present: Vec<usize> = (0..fields.len()).filter(|&i| fields[i].1).collect();
+    let names = || {
+        fields
+            .iter()
+            .map(|(n, _)| format!("`{n}`"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match present.as_slice() {
+        [i] => Ok(*i),
+        [] => Err(format!("{context} needs one of {}", names())),
+        more => Err(format!(
+            "{context} needs exactly one of {}; found {}",
+            names(),
+            more.iter()
+                .map(|&i| format!("`{}`", fields[i].0))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        )),
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTerrain {
+    grid: Option<InlineGrid>,
+    ascii_grid: Option<String>,
+    ascii_grid_file: Option<String>,
+    plane: Option<Plane>,
+    profile: Option<Profile>,
+}
+
+impl TryFrom<RawTerrain> for Terrain {
+    type Error = String;
+    fn try_from(raw: RawTerrain) -> Result<Self, String> {
+        one_of(
+            "terrain",
+            &[
+                ("grid", raw.grid.is_some()),
+                ("ascii_grid", raw.ascii_grid.is_some()),
+                ("ascii_grid_file", raw.ascii_grid_file.is_some()),
+                ("plane", raw.plane.is_some()),
+                ("profile", raw.profile.is_some()),
+            ],
+        )?;
+        // Exactly one is present.
+        Ok(match raw {
+            RawTerrain { grid: Some(g), .. } => Terrain::Grid(g),
+            RawTerrain {
+                ascii_grid: Some(t),
+                ..
+            } => Terrain::AsciiGrid(t),
+            RawTerrain {
+                ascii_grid_file: Some(p),
+                ..
+            } => Terrain::AsciiGridFile(p),
+            RawTerrain { plane: Some(p), .. } => Terrain::Plane(p),
+            RawTerrain {
+                profile: Some(p), ..
+            } => Terrain::Profile(p),
+            _ => return Err("terrain needs one form".into()),
+        })
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawManningGrid {
+    grid: Option<InlineGrid>,
+    ascii_grid: Option<String>,
+    ascii_grid_file: Option<String>,
+}
+
+impl TryFrom<RawManningGrid> for ManningGrid {
+    type Error = String;
+    fn try_from(raw: RawManningGrid) -> Result<Self, String> {
+        one_of(
+            "a Manning grid",
+            &[
+                ("grid", raw.grid.is_some()),
+                ("ascii_grid", raw.ascii_grid.is_some()),
+                ("ascii_grid_file", raw.ascii_grid_file.is_some()),
+            ],
+        )?;
+        Ok(match raw {
+            RawManningGrid { grid: Some(g), .. } => ManningGrid::Grid(g),
+            RawManningGrid {
+                ascii_grid: Some(t),
+                ..
+            } => ManningGrid::AsciiGrid(t),
+            RawManningGrid {
+                ascii_grid_file: Some(p),
+                ..
+            } => ManningGrid::AsciiGridFile(p),
+            _ => return Err("a Manning grid needs one form".into()),
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for Manning {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct ManningVisitor;
+        impl<'de> serde::de::Visitor<'de> for ManningVisitor {
+            type Value = Manning;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(
+                    "Manning's n: a number, or an object with one of `grid`, `ascii_grid`, `ascii_grid_file`",
+                )
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Manning, E> {
+                Ok(Manning::Uniform(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Manning, E> {
+                Ok(Manning::Uniform(v as f64))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Manning, E> {
+                Ok(Manning::Uniform(v as f64))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Manning, A::Error> {
+                // Through the same MapAccess, so the path into the grid is kept.
+                ManningGrid::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+                    .map(Manning::Grid)
+            }
+        }
+        deserializer.deserialize_any(ManningVisitor)
+    }
+}
+
+impl<'de> Deserialize<'de> for ValueOrSeries {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct ValueOrSeriesVisitor;
+        impl<'de> serde::de::Visitor<'de> for ValueOrSeriesVisitor {
+            type Value = ValueOrSeries;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or a time series [[t, value], ...]")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<ValueOrSeries, E> {
+                Ok(ValueOrSeries::Constant(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<ValueOrSeries, E> {
+                Ok(ValueOrSeries::Constant(v as f64))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<ValueOrSeries, E> {
+                Ok(ValueOrSeries::Constant(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                seq: A,
+            ) -> Result<ValueOrSeries, A::Error> {
+                Series::deserialize(serde::de::value::SeqAccessDeserializer::new(seq))
+                    .map(ValueOrSeries::Series)
+            }
+        }
+        deserializer.deserialize_any(ValueOrSeriesVisitor)
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBoundary {
+    #[serde(rename = "type")]
+    kind: BoundaryKind,
+    segment: Option<[[f64; 2]; 2]>,
+    x: Option<f64>,
+    discharge: Option<Series>,
+    level: Option<Series>,
+    velocity_m_s: Option<ValueOrSeries>,
+}
+
+impl TryFrom<RawBoundary> for Boundary {
+    type Error = String;
+    fn try_from(raw: RawBoundary) -> Result<Self, String> {
+        let kind = raw.kind.name();
+        let missing =
+            |field: &str| format!("missing field `{field}` (a boundary of type `{kind}` needs it)");
+        let unexpected = |field: &str| {
+            format!("unknown field `{field}`: a boundary of type `{kind}` does not take it")
+        };
+        let RawBoundary {
+            kind: _,
+            segment,
+            x,
+            discharge,
+            level,
+            velocity_m_s,
+        } = raw;
+        match raw.kind {
+            BoundaryKind::Inflow => {
+                if level.is_some() {
+                    return Err(unexpected("level"));
+                }
+                Ok(Boundary::Inflow {
+                    segment,
+                    x,
+                    discharge: discharge.ok_or_else(|| missing("discharge"))?,
+                    velocity_m_s,
+                })
+            }
+            BoundaryKind::Outflow => {
+                if level.is_some() {
+                    return Err(unexpected("level"));
+                }
+                if velocity_m_s.is_some() {
+                    return Err(unexpected("velocity_m_s"));
+                }
+                Ok(Boundary::Outflow {
+                    segment,
+                    x,
+                    discharge: discharge.ok_or_else(|| missing("discharge"))?,
+                })
+            }
+            BoundaryKind::Level => {
+                if discharge.is_some() {
+                    return Err(unexpected("discharge"));
+                }
+                if velocity_m_s.is_some() {
+                    return Err(unexpected("velocity_m_s"));
+                }
+                Ok(Boundary::Level {
+                    segment,
+                    x,
+                    level: level.ok_or_else(|| missing("level"))?,
+                })
+            }
+            BoundaryKind::Free => {
+                for (name, present) in [
+                    ("discharge", discharge.is_some()),
+                    ("level", level.is_some()),
+                    ("velocity_m_s", velocity_m_s.is_some()),
+                ] {
+                    if present {
+                        return Err(unexpected(name));
+                    }
+                }
+                Ok(Boundary::Free { segment, x })
+            }
+        }
     }
 }
