@@ -485,7 +485,8 @@ mod tests {
         );
         assert_eq!(g.values[0], 10.2345);
         assert!(g.values.iter().all(|v| v.is_finite()));
-        // Generous for a loaded debug machine; release takes a few tens of ms.
+        eprintln!("test2DEM.asc (1201 x 1201) parsed in {elapsed:?}");
+        // Generous for a loaded machine; an optimised build takes well under a second.
         assert!(elapsed.as_secs_f64() < 2.0, "took {elapsed:?}");
     }
 }

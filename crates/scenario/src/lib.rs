@@ -19,6 +19,9 @@ mod series;
 mod types;
 mod validate;
 
+#[cfg(test)]
+mod tests;
+
 pub use ascii_grid::{parse_ascii_grid, AsciiGridError};
 pub use model::*;
 pub use series::{series_at, series_integral};
@@ -86,11 +89,12 @@ pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {
         },
         Err(e) => {
             let path = e.path().to_string();
-            // `.` is the root; `?` an unknown place (the text ended early, say).
-            let path = if path == "." || path == "?" {
+            // `.` is the root; `?` an unknown place (a key not yet read, say).
+            let path = path.trim_end_matches('?').trim_end_matches('.');
+            let path = if path == "." {
                 String::new()
             } else {
-                path
+                path.to_string()
             };
             let inner = e.into_inner();
             // serde_json reports some errors in valid JSON as syntax errors (a number out of
@@ -120,6 +124,10 @@ fn data_message(e: &serde_json::Error) -> String {
     let message = e.to_string();
     if message.starts_with("number out of range") {
         return format!("{message} (not a finite number)");
+    }
+    // In valid JSON, serde_json says this of an array longer than a fixed-length one.
+    if message.starts_with("trailing characters") {
+        return format!("{message}: too many elements in a fixed-length array");
     }
     message
 }
