@@ -3,9 +3,20 @@
 //! [`run`] takes a [`Prepared`] scenario and a rayon pool injected by the caller, steps the
 //! particles to `duration_s`, and reports through an [`Observer`] at every output time.
 
-use floodsph_results::{GaugeSample, GaugeSeries, Grid, Summary};
+mod bed;
+mod kernel;
+mod neighbours;
+mod observe;
+mod setup;
+mod sim;
+mod walls;
+
+pub use sim::{Simulation, GRAVITY, WATER_DENSITY};
+
+use floodsph_results::{GaugeSample, GaugeSeries, Grid, Summary, VolumeBalance};
 use floodsph_scenario::Prepared;
 use std::ops::ControlFlow;
+use std::time::Instant;
 
 /// How far a run has got.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,6 +83,199 @@ pub fn run(
     pool: &rayon::ThreadPool,
     observer: &mut dyn Observer,
 ) -> Result<RunOutput, SolverError> {
-    let _ = (prepared, pool, observer);
-    Err(SolverError::Setup("the solver is being written".into()))
+    let started = Instant::now();
+    let mut sim = Simulation::from_scenario(prepared, pool)?;
+    let scenario = &prepared.scenario;
+    let duration = scenario.duration_s;
+    let times = output_times(duration, prepared.output_interval_s);
+    let mut gauges: Vec<GaugeSeries> = scenario
+        .gauges
+        .iter()
+        .map(|g| GaugeSeries { name: g.name.clone(), kind: observe::gauge_kind(g), samples: Vec::with_capacity(times.len()) })
+        .collect();
+    let mut max_depth = observe::extent_grid(prepared, &sim);
+    let record = |sim: &Simulation, t: f64, observer: &mut dyn Observer, gauges: &mut Vec<GaugeSeries>| {
+        let samples = pool.install(|| observe::sample_gauges(sim, &scenario.gauges, t));
+        observer.on_output(t, &samples);
+        for (series, s) in gauges.iter_mut().zip(samples) {
+            series.samples.push(s);
+        }
+    };
+    pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
+    record(&sim, 0.0, observer, &mut gauges);
+    let initial_volume = sim.volume_m3();
+    let first_dt = sim.stable_dt();
+    let mut status = "completed";
+    let mut last_progress = Instant::now();
+    let mut particle_steps = 0u64;
+    for &target in &times[1..] {
+        while sim.t < target {
+            let mut dt = pool.install(|| sim.stable_dt());
+            if !(dt.is_finite() && dt > 0.0) || dt < 1e-9 * first_dt {
+                return Err(SolverError::Diverged { t_s: sim.t, reason: format!("time step collapsed to {dt:e} s") });
+            }
+            // Land exactly on the output time, without leaving a sliver of a step before it.
+            let remaining = target - sim.t;
+            let exact = if dt >= remaining {
+                dt = remaining;
+                true
+            } else {
+                if dt > 0.5 * remaining {
+                    dt = 0.5 * remaining;
+                }
+                false
+            };
+            pool.install(|| sim.step(dt));
+            if exact {
+                sim.t = target;
+            }
+            particle_steps += sim.particles() as u64;
+            pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
+            if sim.steps % 64 == 0 && sim.has_invalid_state() {
+                return Err(SolverError::Diverged { t_s: sim.t, reason: "a particle's state is not finite".into() });
+            }
+            if last_progress.elapsed().as_secs_f64() > 0.2 {
+                last_progress = Instant::now();
+                let progress = Progress {
+                    simulated_s: sim.t,
+                    duration_s: duration,
+                    steps: sim.steps,
+                    particles: sim.particles(),
+                    wall_s: started.elapsed().as_secs_f64(),
+                };
+                if observer.on_progress(&progress).is_break() {
+                    status = "cancelled";
+                    break;
+                }
+            }
+        }
+        if status == "cancelled" {
+            break;
+        }
+        if sim.has_invalid_state() {
+            return Err(SolverError::Diverged { t_s: sim.t, reason: "a particle's state is not finite".into() });
+        }
+        record(&sim, target, observer, &mut gauges);
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    let summary = Summary {
+        status: status.into(),
+        simulated_s: sim.t,
+        wall_s,
+        steps: sim.steps,
+        particles_max: sim.particles(),
+        particles_final: sim.particles(),
+        particles_lost: 0,
+        particle_steps_per_s: particle_steps as f64 / wall_s.max(1e-9),
+        particle_spacing_m: sim.params.spacing_m,
+        threads: pool.current_num_threads(),
+        volume: VolumeBalance::new(initial_volume, 0.0, 0.0, sim.volume_m3()),
+    };
+    Ok(RunOutput { summary, gauges, max_depth })
+}
+
+/// t = 0, interval, 2 x interval, ..., and the duration itself.
+pub fn output_times(duration_s: f64, interval_s: f64) -> Vec<f64> {
+    let mut times = vec![0.0];
+    let mut k = 1u64;
+    loop {
+        let t = k as f64 * interval_s;
+        if t >= duration_s * (1.0 - 1e-12) {
+            break;
+        }
+        times.push(t);
+        k += 1;
+    }
+    times.push(duration_s);
+    times
+}
+
+impl Simulation {
+    /// Set up the particles of a scenario (refusing what this version cannot simulate yet).
+    pub fn from_scenario(prepared: &Prepared, pool: &rayon::ThreadPool) -> Result<Simulation, SolverError> {
+        let scenario = &prepared.scenario;
+        if !scenario.boundaries.is_empty() {
+            return Err(SolverError::Unsupported { path: "boundaries[0]".into(), what: "open boundaries".into() });
+        }
+        if let Some(k) = scenario.gauges.iter().position(|g| g.segment.is_some()) {
+            return Err(SolverError::Unsupported { path: format!("gauges[{k}]"), what: "line gauges".into() });
+        }
+        let spacing = setup::choose_spacing(prepared)?;
+        let params = setup::params(prepared, spacing);
+        let seed = setup::seed(prepared, &params);
+        if seed.x.is_empty() {
+            return Err(SolverError::Setup("the initial water covers no part of the domain".into()));
+        }
+        Ok(pool.install(|| Simulation::new(prepared, params, seed)))
+    }
+
+    /// Step (at the stable time step) until exactly `t_s`.
+    pub fn advance_to(&mut self, t_s: f64, pool: &rayon::ThreadPool) -> Result<(), SolverError> {
+        while self.t < t_s {
+            let dt = pool.install(|| self.stable_dt());
+            if !(dt.is_finite() && dt > 0.0) {
+                return Err(SolverError::Diverged { t_s: self.t, reason: format!("time step {dt:e} s") });
+            }
+            let remaining = t_s - self.t;
+            if dt >= remaining {
+                pool.install(|| self.step(remaining));
+                self.t = t_s;
+            } else {
+                // Never leave a sliver of a step before the target.
+                let dt = if dt > 0.5 * remaining { 0.5 * remaining } else { dt };
+                pool.install(|| self.step(dt));
+            }
+            if self.has_invalid_state() {
+                return Err(SolverError::Diverged { t_s: self.t, reason: "state not finite".into() });
+            }
+        }
+        Ok(())
+    }
+
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.t
+    }
+
+    /// Positions, velocities and depths of the fluid particles (for tests and diagnostics).
+    pub fn snapshot(&self) -> Vec<ParticleState> {
+        (0..self.n)
+            .map(|i| ParticleState {
+                x: self.x[i],
+                y: self.y[i],
+                vx: self.vx[i],
+                vy: self.vy[i],
+                depth: self.depth(i),
+                mass: self.mass[i],
+                smoothing_length: self.smoothing_length[i],
+            })
+            .collect()
+    }
+
+    /// Depth and velocity interpolated at a point, `None` where dry.
+    pub fn probe(&self, x: f64, y: f64) -> Option<(f64, f64, f64)> {
+        observe::interpolate(self, x, y)
+    }
+
+    /// Whether a point lies inside the domain.
+    pub fn in_domain(&self, x: f64, y: f64) -> bool {
+        self.domain.contains(x, y)
+    }
+
+    /// Bed elevation at a point.
+    pub fn bed_z(&self, x: f64, y: f64) -> f64 {
+        self.bed.z(x, y)
+    }
+}
+
+/// One fluid particle, for inspection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParticleState {
+    pub x: f64,
+    pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub depth: f64,
+    pub mass: f64,
+    pub smoothing_length: f64,
 }

@@ -1,0 +1,214 @@
+//! Bed elevation, gradient and Hessian at any point.
+//!
+//! A DEM is interpolated by a Catmull–Rom bicubic through the cell-centre values: C¹, exact for
+//! quadratics, and its derivatives are those of the interpolant itself, at the cost of one
+//! 4 x 4 table lookup (no precomputed per-cell coefficients, so a 1201 x 1201 DEM costs no more
+//! memory than its values). Nodes outside the domain (NaN) take the value of the nearest valid
+//! node of the stencil's centre cell, so walls do not pull the bed towards a sentinel.
+
+use floodsph_scenario::{Bed, Grid};
+
+/// Elevation with first and second derivatives.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BedSample {
+    pub z: f64,
+    pub dz_dx: f64,
+    pub dz_dy: f64,
+    pub d2z_dx2: f64,
+    pub d2z_dxdy: f64,
+    pub d2z_dy2: f64,
+}
+
+/// The bed surface of a scenario.
+#[derive(Debug, Clone)]
+pub struct BedSurface {
+    bed: Bed,
+}
+
+/// Catmull–Rom weights for value, first and second derivative at fraction t in [0, 1).
+#[inline]
+fn catmull_rom(t: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    let w = [
+        0.5 * (-t3 + 2.0 * t2 - t),
+        0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+        0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+        0.5 * (t3 - t2),
+    ];
+    let d = [
+        0.5 * (-3.0 * t2 + 4.0 * t - 1.0),
+        0.5 * (9.0 * t2 - 10.0 * t),
+        0.5 * (-9.0 * t2 + 8.0 * t + 1.0),
+        0.5 * (3.0 * t2 - 2.0 * t),
+    ];
+    let dd = [0.5 * (-6.0 * t + 4.0), 0.5 * (18.0 * t - 10.0), 0.5 * (-18.0 * t + 8.0), 0.5 * (6.0 * t - 2.0)];
+    (w, d, dd)
+}
+
+impl BedSurface {
+    pub fn new(bed: &Bed) -> Self {
+        BedSurface { bed: bed.clone() }
+    }
+
+    /// The bed at (x, y); in 1D y is ignored.
+    pub fn sample(&self, x: f64, y: f64) -> BedSample {
+        match &self.bed {
+            Bed::Plane { xmin, ymin, z0, slope_x, slope_y, .. } => BedSample {
+                z: z0 + slope_x * (x - xmin) + slope_y * (y - ymin),
+                dz_dx: *slope_x,
+                dz_dy: *slope_y,
+                ..Default::default()
+            },
+            Bed::Profile { x: xs, z: zs } => profile(xs, zs, x),
+            Bed::Grid(g) => grid(g, x, y),
+        }
+    }
+
+    /// Elevation only.
+    pub fn z(&self, x: f64, y: f64) -> f64 {
+        self.sample(x, y).z
+    }
+}
+
+fn profile(xs: &[f64], zs: &[f64], x: f64) -> BedSample {
+    let n = xs.len();
+    if n == 1 {
+        return BedSample { z: zs[0], ..Default::default() };
+    }
+    // Index of the segment containing x (clamped to the ends: constant slope beyond).
+    let k = xs.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1;
+    let slope = (zs[k + 1] - zs[k]) / (xs[k + 1] - xs[k]);
+    BedSample { z: zs[k] + slope * (x - xs[k]), dz_dx: slope, ..Default::default() }
+}
+
+fn grid(g: &Grid, x: f64, y: f64) -> BedSample {
+    let cs = g.cell_size;
+    // Node coordinates: node (i, j) is the centre of cell (col i, row-from-south j).
+    let u = ((x - g.x0) / cs - 0.5).clamp(0.0, (g.ncols - 1) as f64);
+    let v = ((y - g.y0) / cs - 0.5).clamp(0.0, (g.nrows - 1) as f64);
+    let i = (u.floor() as usize).min(g.ncols.saturating_sub(2));
+    let j = (v.floor() as usize).min(g.nrows.saturating_sub(2));
+    let (tx, ty) = (u - i as f64, v - j as f64);
+    let centre = nearest_valid(g, (u.round() as usize).min(g.ncols - 1), (v.round() as usize).min(g.nrows - 1));
+    let node = |ii: isize, jj: isize| -> f64 {
+        let c = ii.clamp(0, g.ncols as isize - 1) as usize;
+        let r = jj.clamp(0, g.nrows as isize - 1) as usize;
+        let z = g.at(c, r);
+        if z.is_nan() {
+            centre
+        } else {
+            z
+        }
+    };
+    if g.ncols == 1 || g.nrows == 1 {
+        // A single row or column: interpolate along the other axis only.
+        let along_x = g.nrows == 1;
+        let t = if along_x { tx } else { ty };
+        let (w, d, dd) = catmull_rom(t);
+        let mut s = [0.0; 3];
+        for k in 0..4 {
+            let z = if along_x { node(i as isize + k as isize - 1, 0) } else { node(0, j as isize + k as isize - 1) };
+            s[0] += w[k] * z;
+            s[1] += d[k] * z;
+            s[2] += dd[k] * z;
+        }
+        if g.ncols == 1 && g.nrows == 1 {
+            return BedSample { z: centre, ..Default::default() };
+        }
+        return if along_x {
+            BedSample { z: s[0], dz_dx: s[1] / cs, d2z_dx2: s[2] / (cs * cs), ..Default::default() }
+        } else {
+            BedSample { z: s[0], dz_dy: s[1] / cs, d2z_dy2: s[2] / (cs * cs), ..Default::default() }
+        };
+    }
+    let (wx, dx, ddx) = catmull_rom(tx);
+    let (wy, dy, ddy) = catmull_rom(ty);
+    let mut out = BedSample::default();
+    for b in 0..4 {
+        // Interpolate each row of the stencil along x first.
+        let mut row = [0.0; 4];
+        for (a, r) in row.iter_mut().enumerate() {
+            *r = node(i as isize + a as isize - 1, j as isize + b as isize - 1);
+        }
+        let (mut f, mut fx, mut fxx) = (0.0, 0.0, 0.0);
+        for a in 0..4 {
+            f += wx[a] * row[a];
+            fx += dx[a] * row[a];
+            fxx += ddx[a] * row[a];
+        }
+        out.z += wy[b] * f;
+        out.dz_dx += wy[b] * fx;
+        out.d2z_dx2 += wy[b] * fxx;
+        out.dz_dy += dy[b] * f;
+        out.d2z_dy2 += ddy[b] * f;
+        out.d2z_dxdy += dy[b] * fx;
+    }
+    out.dz_dx /= cs;
+    out.dz_dy /= cs;
+    out.d2z_dx2 /= cs * cs;
+    out.d2z_dy2 /= cs * cs;
+    out.d2z_dxdy /= cs * cs;
+    out
+}
+
+/// The value at node (c, r), or if that is outside the domain the nearest valid one in a
+/// growing square around it.
+fn nearest_valid(g: &Grid, c: usize, r: usize) -> f64 {
+    let z = g.at(c, r);
+    if !z.is_nan() {
+        return z;
+    }
+    for radius in 1..=4isize {
+        for dj in -radius..=radius {
+            for di in -radius..=radius {
+                let (cc, rr) = (c as isize + di, r as isize + dj);
+                if cc >= 0 && rr >= 0 && (cc as usize) < g.ncols && (rr as usize) < g.nrows {
+                    let z = g.at(cc as usize, rr as usize);
+                    if !z.is_nan() {
+                        return z;
+                    }
+                }
+            }
+        }
+    }
+    0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid_of(f: impl Fn(f64, f64) -> f64, n: usize, cs: f64) -> Grid {
+        let mut values = Vec::with_capacity(n * n);
+        for row in (0..n).rev() {
+            for col in 0..n {
+                values.push(f((col as f64 + 0.5) * cs, (row as f64 + 0.5) * cs));
+            }
+        }
+        Grid { x0: 0.0, y0: 0.0, cell_size: cs, ncols: n, nrows: n, values }
+    }
+
+    #[test]
+    fn bicubic_is_exact_for_quadratics() {
+        let f = |x: f64, y: f64| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x - 0.02 * x * y + 0.01 * y * y;
+        let bed = BedSurface::new(&Bed::Grid(grid_of(f, 20, 0.5)));
+        for (x, y) in [(3.1, 4.7), (5.0, 5.0), (2.26, 7.9)] {
+            let s = bed.sample(x, y);
+            assert!((s.z - f(x, y)).abs() < 1e-12);
+            assert!((s.dz_dx - (0.3 + 0.1 * x - 0.02 * y)).abs() < 1e-12);
+            assert!((s.dz_dy - (-0.2 - 0.02 * x + 0.02 * y)).abs() < 1e-12);
+            assert!((s.d2z_dx2 - 0.1).abs() < 1e-9);
+            assert!((s.d2z_dy2 - 0.02).abs() < 1e-9);
+            assert!((s.d2z_dxdy + 0.02).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn profile_is_piecewise_linear() {
+        let bed = BedSurface::new(&Bed::Profile { x: vec![0.0, 1.0, 3.0], z: vec![0.0, 1.0, 0.0] });
+        assert_eq!(bed.z(0.5, 0.0), 0.5);
+        assert_eq!(bed.sample(2.0, 0.0).dz_dx, -0.5);
+        assert_eq!(bed.z(2.0, 0.0), 0.5);
+    }
+}

@@ -1,0 +1,108 @@
+//! The cubic-spline kernel with support 2h, in 1D and 2D.
+
+/// Kernel of dimension `dim` (1 or 2).
+#[derive(Debug, Clone, Copy)]
+pub struct CubicSpline {
+    dim: u8,
+    sigma: f64,
+}
+
+impl CubicSpline {
+    pub fn new(dim: u8) -> Self {
+        let sigma = if dim == 1 { 2.0 / 3.0 } else { 10.0 / (7.0 * std::f64::consts::PI) };
+        CubicSpline { dim, sigma }
+    }
+
+    #[inline]
+    fn norm(&self, h: f64) -> f64 {
+        if self.dim == 1 {
+            self.sigma / h
+        } else {
+            self.sigma / (h * h)
+        }
+    }
+
+    /// W(r, h).
+    #[inline]
+    pub fn w(&self, r: f64, h: f64) -> f64 {
+        let q = r / h;
+        let f = if q <= 1.0 {
+            1.0 - 1.5 * q * q + 0.75 * q * q * q
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            0.25 * t * t * t
+        } else {
+            0.0
+        };
+        self.norm(h) * f
+    }
+
+    /// ∂W/∂r (r, h), negative inside the support.
+    #[inline]
+    pub fn dw_dr(&self, r: f64, h: f64) -> f64 {
+        let q = r / h;
+        let f = if q <= 1.0 {
+            -3.0 * q + 2.25 * q * q
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            -0.75 * t * t
+        } else {
+            0.0
+        };
+        self.norm(h) / h * f
+    }
+
+    /// W and ∂W/∂r together (one branch).
+    #[inline]
+    pub fn w_and_dw(&self, r: f64, h: f64) -> (f64, f64) {
+        let q = r / h;
+        let n = self.norm(h);
+        if q <= 1.0 {
+            (n * (1.0 - 1.5 * q * q + 0.75 * q * q * q), n / h * (-3.0 * q + 2.25 * q * q))
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            (n * 0.25 * t * t * t, n / h * (-0.75 * t * t))
+        } else {
+            (0.0, 0.0)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn integrate(dim: u8) -> f64 {
+        let k = CubicSpline::new(dim);
+        let h = 0.7;
+        let n = 4000;
+        let dr = 2.0 * h / n as f64;
+        (0..n)
+            .map(|i| {
+                let r = (i as f64 + 0.5) * dr;
+                let shell = if dim == 1 { 2.0 } else { 2.0 * std::f64::consts::PI * r };
+                k.w(r, h) * shell * dr
+            })
+            .sum()
+    }
+
+    #[test]
+    fn normalised_in_1d_and_2d() {
+        assert!((integrate(1) - 1.0).abs() < 1e-6);
+        assert!((integrate(2) - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn derivative_matches_finite_difference() {
+        for dim in [1, 2] {
+            let k = CubicSpline::new(dim);
+            for r in [0.1, 0.5, 0.99, 1.01, 1.5, 1.9] {
+                let e = 1e-6;
+                let fd = (k.w(r + e, 1.0) - k.w(r - e, 1.0)) / (2.0 * e);
+                assert!((fd - k.dw_dr(r, 1.0)).abs() < 1e-6, "dim {dim} r {r}");
+                let (w, dw) = k.w_and_dw(r, 1.0);
+                assert_eq!((w, dw), (k.w(r, 1.0), k.dw_dr(r, 1.0)));
+            }
+        }
+    }
+}

@@ -1,0 +1,671 @@
+//! The particle state and one time step of SPH-SWE.
+//!
+//! State is a struct of arrays. Indices `0..n` are the fluid particles; after them, for the
+//! duration of a step, come the ghost particles mirrored across walls. Every parallel loop is a
+//! per-particle gather over its neighbour list: no locks, no atomics.
+//!
+//! Time stepping is kick–drift–kick (velocity Verlet): one force evaluation per step, second
+//! order, variable step. Friction is applied point-implicitly inside each half kick, so it can
+//! slow a particle to rest but never reverse it.
+
+use crate::bed::BedSurface;
+use crate::kernel::CubicSpline;
+use crate::neighbours::{CellGrid, NeighbourLists};
+use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
+use floodsph_scenario::{ManningField, Prepared, Stabilization};
+use rayon::prelude::*;
+
+pub const GRAVITY: f64 = 9.81;
+pub const WATER_DENSITY: f64 = 1000.0;
+
+/// Smoothing lengths may grow to this multiple of their initial value (thin water at fronts).
+pub(crate) const MAX_SMOOTHING_GROWTH: f64 = 25.0;
+/// Neighbour lists cover this multiple of the predicted smoothing length.
+const SEARCH_MARGIN: f64 = 1.2;
+/// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap.
+const DENSITY_TOLERANCE: f64 = 1e-10;
+const DENSITY_MAX_ITERATIONS: usize = 30;
+/// Mass-correction sweeps at start-up (see `correct_initial_masses`).
+const MASS_CORRECTION_SWEEPS: usize = 8;
+/// The grad-h factor Ω is kept in this range: near-isolated particles have no meaningful one.
+const OMEGA_RANGE: (f64, f64) = (0.5, 2.0);
+/// Artificial-viscosity coefficient α_v.
+const ARTIFICIAL_VISCOSITY: f64 = 2.0;
+
+/// Physical and numerical constants of a run.
+#[derive(Debug, Clone)]
+pub struct Params {
+    pub dim: u8,
+    /// Mass per unit "density": ρw in 2D (density = ρw d), ρw · width in 1D (density = ρw A).
+    pub density_per_depth: f64,
+    pub channel_width_m: f64,
+    pub cfl: f64,
+    pub smoothing_ratio: f64,
+    pub min_friction_depth_m: f64,
+    pub stabilization: Stabilization,
+    pub spacing_m: f64,
+    pub max_smoothing_length: f64,
+}
+
+/// The particles and everything one step needs.
+pub struct Simulation {
+    pub(crate) params: Params,
+    kernel: CubicSpline,
+    pub(crate) bed: BedSurface,
+    manning: ManningField,
+    pub(crate) domain: Domain,
+    walls: Walls,
+    /// Number of fluid particles (the rest, up to `x.len()`, are ghosts).
+    pub(crate) n: usize,
+    // Every point, fluid then ghosts.
+    pub(crate) x: Vec<f64>,
+    pub(crate) y: Vec<f64>,
+    /// Velocity the forces are evaluated with (the predicted end-of-step velocity).
+    ux: Vec<f64>,
+    uy: Vec<f64>,
+    pub(crate) mass: Vec<f64>,
+    pub(crate) density: Vec<f64>,
+    pub(crate) smoothing_length: Vec<f64>,
+    pressure: Vec<f64>,
+    /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
+    velocity_gradient: Vec<[f64; 4]>,
+    /// Search radius 2 H of each point for this step.
+    search_radius: Vec<f64>,
+    // Fluid particles only.
+    pub(crate) vx: Vec<f64>,
+    pub(crate) vy: Vec<f64>,
+    ax: Vec<f64>,
+    ay: Vec<f64>,
+    drho_dt: Vec<f64>,
+    /// Stable particle identity (its index at creation), carried through reordering.
+    pub(crate) id: Vec<u32>,
+    // Ghosts: source particle and mirror.
+    pub(crate) ghost_source: Vec<u32>,
+    ghost_mirror: Vec<Mirror>,
+    pub(crate) cells: CellGrid,
+    lists: NeighbourLists,
+    pub(crate) t: f64,
+    pub(crate) steps: u64,
+    /// Steps reflected at a wall (the particle would otherwise have crossed it).
+    pub wall_reflections: u64,
+}
+
+/// Initial particles: positions, velocities, masses, target densities, and whether each one's
+/// kernel lies wholly in water (or behind walls).
+pub(crate) struct Seed {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub density: Vec<f64>,
+    pub interior: Vec<bool>,
+}
+
+impl Simulation {
+    pub(crate) fn new(prepared: &Prepared, params: Params, seed: Seed) -> Simulation {
+        let dim = params.dim;
+        let domain = Domain::of(&prepared.bed, dim);
+        let h0 = params.smoothing_ratio * params.spacing_m;
+        let walls = Walls::of(&domain, 2.0 * h0 * SEARCH_MARGIN);
+        let n = seed.x.len();
+        let mut sim = Simulation {
+            kernel: CubicSpline::new(dim),
+            bed: BedSurface::new(&prepared.bed),
+            manning: prepared.manning.clone(),
+            domain,
+            walls,
+            n,
+            ux: seed.vx.clone(),
+            uy: seed.vy.clone(),
+            x: seed.x,
+            y: seed.y,
+            smoothing_length: seed
+                .mass
+                .iter()
+                .zip(&seed.density)
+                .map(|(m, rho)| smoothing_length_of(&params, *m, *rho))
+                .collect(),
+            mass: seed.mass,
+            density: seed.density.clone(),
+            pressure: vec![0.0; n],
+            velocity_gradient: vec![[0.0; 4]; n],
+            search_radius: vec![0.0; n],
+            vx: seed.vx,
+            vy: seed.vy,
+            ax: vec![0.0; n],
+            ay: vec![0.0; n],
+            drho_dt: vec![0.0; n],
+            id: (0..n as u32).collect(),
+            ghost_source: Vec::new(),
+            ghost_mirror: Vec::new(),
+            cells: CellGrid::default(),
+            lists: NeighbourLists::default(),
+            t: 0.0,
+            steps: 0,
+            wall_reflections: 0,
+            params,
+        };
+        sim.correct_initial_masses(&seed.density, &seed.interior);
+        sim.evaluate(0.0);
+        sim
+    }
+
+    pub fn particles(&self) -> usize {
+        self.n
+    }
+
+    /// Depth of fluid particle i.
+    #[inline]
+    pub fn depth(&self, i: usize) -> f64 {
+        self.density[i] / self.params.density_per_depth
+    }
+
+    /// Total water volume (m³): exact, since masses are fixed.
+    pub fn volume_m3(&self) -> f64 {
+        self.mass[..self.n].iter().sum::<f64>() / WATER_DENSITY
+    }
+
+    /// The initial particle masses make the SPH depth equal the prescribed one at every
+    /// particle whose kernel lies wholly in water: plain lattice masses (ρw d Δx^D) give the
+    /// kernel-smoothed depth instead, an O(h²) error that sets a lake at rest in motion. Particles
+    /// near a dry edge keep their lattice mass, so the volume there is what the user gave.
+    fn correct_initial_masses(&mut self, target_density: &[f64], interior: &[bool]) {
+        if !interior.iter().any(|&i| i) {
+            return;
+        }
+        for _ in 0..MASS_CORRECTION_SWEEPS {
+            self.prepare_neighbours(0.0);
+            self.compute_density();
+            for i in 0..self.n {
+                if interior[self.id[i] as usize] {
+                    let target = target_density[self.id[i] as usize];
+                    self.mass[i] *= target / self.density[i];
+                    self.density[i] = target;
+                }
+            }
+        }
+    }
+
+    /// The largest stable step: CFL · min h / (c + |v|).
+    pub fn stable_dt(&self) -> f64 {
+        let g = GRAVITY;
+        let dpd = self.params.density_per_depth;
+        let min = (0..self.n)
+            .into_par_iter()
+            .map(|i| {
+                let c = (g * self.density[i] / dpd).sqrt();
+                let speed = self.vx[i].hypot(self.vy[i]);
+                self.smoothing_length[i] / (c + speed)
+            })
+            .reduce(|| f64::INFINITY, f64::min);
+        self.params.cfl * min
+    }
+
+    /// Advance by `dt`.
+    pub fn step(&mut self, dt: f64) {
+        let half = 0.5 * dt;
+        self.kick(half);
+        self.drift(dt);
+        // Forces at the end of the step use the velocity predicted with the old acceleration.
+        self.predict_velocity(half);
+        self.evaluate(dt);
+        self.kick(half);
+        self.t += dt;
+        self.steps += 1;
+    }
+
+    /// v ← (v + a Δt) / (1 + Δt g n² |v| / R^{4/3}) (friction point-implicit).
+    fn kick(&mut self, dt: f64) {
+        let (ax, ay) = (&self.ax, &self.ay);
+        let (x, y, density) = (&self.x, &self.y, &self.density);
+        let friction = FrictionModel::new(&self.params, &self.manning);
+        (&mut self.vx[..], &mut self.vy[..]).into_par_iter().enumerate().for_each(|(i, (vx, vy))| {
+            let (ux, uy) = (*vx + dt * ax[i], *vy + dt * ay[i]);
+            let s = friction.factor(x[i], y[i], density[i], ux, uy, dt);
+            *vx = ux * s;
+            *vy = uy * s;
+        });
+    }
+
+    fn predict_velocity(&mut self, dt: f64) {
+        let n = self.n;
+        self.ux.truncate(n);
+        self.uy.truncate(n);
+        let friction = FrictionModel::new(&self.params, &self.manning);
+        let (vx, vy, ax, ay) = (&self.vx, &self.vy, &self.ax, &self.ay);
+        let (x, y, density) = (&self.x, &self.y, &self.density);
+        (&mut self.ux[..], &mut self.uy[..]).into_par_iter().enumerate().for_each(|(i, (ux, uy))| {
+            let (px, py) = (vx[i] + dt * ax[i], vy[i] + dt * ay[i]);
+            let s = friction.factor(x[i], y[i], density[i], px, py, dt);
+            *ux = px * s;
+            *uy = py * s;
+        });
+    }
+
+    /// x ← x + v Δt, reflected at walls.
+    fn drift(&mut self, dt: f64) {
+        let n = self.n;
+        self.x.truncate(n);
+        self.y.truncate(n);
+        let walls = &self.walls;
+        let domain = &self.domain;
+        let reflected: u64 = (&mut self.x[..], &mut self.y[..], &mut self.vx[..], &mut self.vy[..])
+            .into_par_iter()
+            .map(|(x, y, vx, vy)| {
+                let (x1, y1) = (*x + dt * *vx, *y + dt * *vy);
+                let (x2, y2, vx2, vy2) = walls.constrain(*x, *y, x1, y1, *vx, *vy);
+                let mut hit = (x2, y2) != (x1, y1);
+                if domain.contains(x2, y2) {
+                    (*x, *y, *vx, *vy) = (x2, y2, vx2, vy2);
+                } else {
+                    // Numerically on the wrong side of a wall: stay, and stop.
+                    (*vx, *vy) = (0.0, 0.0);
+                    hit = true;
+                }
+                hit as u64
+            })
+            .sum();
+        self.wall_reflections += reflected;
+    }
+
+    /// Reorder, make ghosts and neighbour lists, then density, velocity gradients and forces.
+    fn evaluate(&mut self, dt: f64) {
+        self.prepare_neighbours(dt);
+        self.compute_density();
+        self.compute_velocity_gradients();
+        self.compute_forces();
+    }
+
+    /// Predict smoothing lengths from continuity, sort the particles along the cells, add the
+    /// ghosts and build the neighbour lists.
+    fn prepare_neighbours(&mut self, dt: f64) {
+        let n = self.n;
+        let p = &self.params;
+        let h_max = p.max_smoothing_length;
+        self.search_radius.truncate(n);
+        self.search_radius.resize(n, 0.0);
+        for i in 0..n {
+            let rho = self.density[i];
+            let predicted = (rho + dt * self.drho_dt[i]).clamp(0.5 * rho, 2.0 * rho);
+            let h = smoothing_length_of(p, self.mass[i], predicted).max(self.smoothing_length[i]);
+            self.search_radius[i] = 2.0 * (SEARCH_MARGIN * h).min(h_max);
+            // Warm start for Newton–Raphson.
+            self.density[i] = predicted;
+        }
+        self.truncate_ghosts();
+        let cell_size = typical(&self.search_radius[..n]);
+        // Sort the fluid particles along the cells so neighbours are close in memory.
+        self.cells.build(&self.x[..n], &self.y[..n], &self.search_radius[..n], cell_size);
+        let order: Vec<u32> = self.cells.points.clone();
+        self.permute(&order);
+        self.add_ghosts();
+        self.cells.build(&self.x, &self.y, &self.search_radius, cell_size);
+        self.lists.build(&self.cells, &self.x, &self.y, &self.search_radius, n);
+    }
+
+    fn truncate_ghosts(&mut self) {
+        let n = self.n;
+        for v in [&mut self.x, &mut self.y, &mut self.ux, &mut self.uy, &mut self.mass, &mut self.density] {
+            v.truncate(n);
+        }
+        for v in [&mut self.smoothing_length, &mut self.pressure, &mut self.search_radius] {
+            v.truncate(n);
+        }
+        self.velocity_gradient.truncate(n);
+        self.ghost_source.clear();
+        self.ghost_mirror.clear();
+    }
+
+    fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            let out: Vec<T> = order.iter().map(|&k| v[k as usize]).collect();
+            *v = out;
+        }
+        apply(&mut self.x, order);
+        apply(&mut self.y, order);
+        apply(&mut self.ux, order);
+        apply(&mut self.uy, order);
+        apply(&mut self.vx, order);
+        apply(&mut self.vy, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.density, order);
+        apply(&mut self.smoothing_length, order);
+        apply(&mut self.search_radius, order);
+        apply(&mut self.ax, order);
+        apply(&mut self.ay, order);
+        apply(&mut self.drho_dt, order);
+        apply(&mut self.id, order);
+        self.pressure.resize(self.n, 0.0);
+        self.velocity_gradient.resize(self.n, [0.0; 4]);
+    }
+
+    /// Mirror every particle near a wall. A ghost of j is needed by a particle i within
+    /// 2 max(H_i, H_j) of it, and i is at least as far from the ghost as j is from the wall.
+    fn add_ghosts(&mut self) {
+        let n = self.n;
+        let reach = self.search_radius[..n].iter().cloned().fold(0.0, f64::max);
+        let walls = &self.walls;
+        let (x, y) = (&self.x, &self.y);
+        let ghosts: Vec<(u32, Mirror)> = (0..n)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let mut mirrors = [Mirror { m: [0.0; 4], t: [0.0; 2] }; MAX_GHOSTS_PER_PARTICLE];
+                let k = walls.ghosts(x[i], y[i], reach, &mut mirrors);
+                (0..k).map(move |g| (i as u32, mirrors[g]))
+            })
+            .collect();
+        for (src, mirror) in ghosts {
+            let s = src as usize;
+            let (gx, gy) = mirror.point(self.x[s], self.y[s]);
+            let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
+            self.x.push(gx);
+            self.y.push(gy);
+            self.ux.push(gu);
+            self.uy.push(gv);
+            self.mass.push(self.mass[s]);
+            self.density.push(self.density[s]);
+            self.smoothing_length.push(self.smoothing_length[s]);
+            self.pressure.push(0.0);
+            self.velocity_gradient.push([0.0; 4]);
+            self.search_radius.push(self.search_radius[s]);
+            self.ghost_source.push(src);
+            self.ghost_mirror.push(mirror);
+        }
+    }
+
+    /// Density and smoothing length by Newton–Raphson, each particle with its own h (gather),
+    /// warm-started from the continuity prediction. Then the pressure term, and the ghosts' copies.
+    fn compute_density(&mut self) {
+        let n = self.n;
+        let p = &self.params;
+        let kernel = self.kernel;
+        let dim = p.dim as f64;
+        let (x, y, mass, lists, radius) = (&self.x, &self.y, &self.mass, &self.lists, &self.search_radius);
+        let start = &self.density;
+        let results: Vec<(f64, f64, f64)> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                let neighbours = lists.of(i);
+                let mut rho = start[i];
+                let mut h = smoothing_length_of(p, mass[i], rho).min(h_limit);
+                let (mut sum, mut alpha) = (rho, dim * rho);
+                for _ in 0..DENSITY_MAX_ITERATIONS {
+                    h = smoothing_length_of(p, mass[i], rho).min(h_limit);
+                    (sum, alpha) = (0.0, 0.0);
+                    for &j in neighbours {
+                        let j = j as usize;
+                        let r = (x[i] - x[j]).hypot(y[i] - y[j]);
+                        if r < 2.0 * h {
+                            let (w, dw) = kernel.w_and_dw(r, h);
+                            sum += mass[j] * w;
+                            alpha -= mass[j] * r * dw;
+                        }
+                    }
+                    let residual = rho - sum;
+                    if residual.abs() <= DENSITY_TOLERANCE * rho || h >= h_limit {
+                        break;
+                    }
+                    let denominator = dim * residual + alpha;
+                    let next = if denominator > 0.0 { rho * (1.0 - dim * residual / denominator) } else { sum };
+                    rho = next.clamp(0.5 * rho, 2.0 * rho);
+                }
+                // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at its limit.
+                let omega = if h >= h_limit { 1.0 } else { (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1) };
+                (sum, h, omega)
+            })
+            .collect();
+        let g = GRAVITY;
+        for (i, (rho, h, omega)) in results.into_iter().enumerate() {
+            self.density[i] = rho;
+            self.smoothing_length[i] = h;
+            self.pressure[i] = g / (2.0 * p.density_per_depth * omega);
+        }
+        for k in 0..self.ghost_source.len() {
+            let s = self.ghost_source[k] as usize;
+            let gi = n + k;
+            self.density[gi] = self.density[s];
+            self.smoothing_length[gi] = self.smoothing_length[s];
+            self.pressure[gi] = self.pressure[s];
+            self.mass[gi] = self.mass[s];
+        }
+    }
+
+    /// Corrected SPH velocity gradients for the MUSCL limiter: ∇u_i = B_i⁻¹ Σ V_j (u_j − u_i) ∇W,
+    /// B_i = −Σ V_j ∇W ⊗ x_ij (identity where singular).
+    fn compute_velocity_gradients(&mut self) {
+        if self.params.stabilization != Stabilization::LaxFriedrichsMuscl {
+            return;
+        }
+        let n = self.n;
+        let kernel = self.kernel;
+        let one_d = self.params.dim == 1;
+        let (x, y, ux, uy, mass, density, h, lists) =
+            (&self.x, &self.y, &self.ux, &self.uy, &self.mass, &self.density, &self.smoothing_length, &self.lists);
+        self.velocity_gradient[..n].par_iter_mut().enumerate().for_each(|(i, grad)| {
+            let hi = h[i];
+            let mut b = [0.0; 4];
+            let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
+            for &j in lists.of(i) {
+                let j = j as usize;
+                let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
+                let r = dx.hypot(dy);
+                if r == 0.0 || r >= 2.0 * hi {
+                    continue;
+                }
+                let f = kernel.dw_dr(r, hi) / r;
+                let (wx, wy) = (f * dx, f * dy);
+                let v = mass[j] / density[j];
+                b[0] -= v * wx * dx;
+                b[1] -= v * wx * dy;
+                b[2] -= v * wy * dx;
+                b[3] -= v * wy * dy;
+                let (du, dv) = (ux[j] - ux[i], uy[j] - uy[i]);
+                gu[0] += v * du * wx;
+                gu[1] += v * du * wy;
+                gv[0] += v * dv * wx;
+                gv[1] += v * dv * wy;
+            }
+            *grad = if one_d {
+                if b[0].abs() > 1e-12 {
+                    [gu[0] / b[0], 0.0, 0.0, 0.0]
+                } else {
+                    [gu[0], 0.0, 0.0, 0.0]
+                }
+            } else {
+                let det = b[0] * b[3] - b[1] * b[2];
+                if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
+                    // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
+                    let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
+                    let solve = |g: [f64; 2]| [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]];
+                    let (su, sv) = (solve(gu), solve(gv));
+                    [su[0], su[1], sv[0], sv[1]]
+                } else {
+                    [gu[0], gu[1], gv[0], gv[1]]
+                }
+            };
+        });
+        for k in 0..self.ghost_source.len() {
+            let s = self.ghost_source[k] as usize;
+            self.velocity_gradient[n + k] = self.ghost_mirror[k].gradient(self.velocity_gradient[s]);
+        }
+    }
+
+    /// Accelerations: the symmetric internal force with stabilisation, then the bed-following
+    /// term. dv/dt = −t − [(g + v·K·v − t·∇b) / (1 + |∇b|²)] ∇b.
+    fn compute_forces(&mut self) {
+        let kernel = self.kernel;
+        let g = GRAVITY;
+        let dpd = self.params.density_per_depth;
+        let stabilization = self.params.stabilization;
+        let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed) = (
+            &self.x,
+            &self.y,
+            &self.ux,
+            &self.uy,
+            &self.mass,
+            &self.density,
+            &self.smoothing_length,
+            &self.pressure,
+            &self.velocity_gradient,
+            &self.lists,
+            &self.bed,
+        );
+        (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]).into_par_iter().enumerate().for_each(
+            |(i, (ax, ay, drho))| {
+                let (hi, pi) = (h[i], pressure[i]);
+                let ci = (g * density[i] / dpd).sqrt() + ux[i].hypot(uy[i]);
+                let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
+                for &j in lists.of(i) {
+                    let j = j as usize;
+                    let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
+                    let r = dx.hypot(dy);
+                    let hj = h[j];
+                    if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
+                        continue;
+                    }
+                    let fi = kernel.dw_dr(r, hi) / r;
+                    let fj = kernel.dw_dr(r, hj) / r;
+                    let (du, dv) = (ux[i] - ux[j], uy[i] - uy[j]);
+                    let cj = (g * density[j] / dpd).sqrt() + ux[j].hypot(uy[j]);
+                    let signal = ci.max(cj);
+                    let mean_density = 0.5 * (density[i] + density[j]);
+                    let eta = 0.1 * 0.5 * (hi + hj);
+                    let pi_ij = match stabilization {
+                        Stabilization::LaxFriedrichsMuscl => {
+                            let limit = |di: [f64; 2], dj: [f64; 2], delta: f64| -> f64 {
+                                if delta.abs() < 1e-12 {
+                                    return 0.0;
+                                }
+                                let ri = (di[0] * dx + di[1] * dy) / delta;
+                                let rj = (dj[0] * dx + dj[1] * dy) / delta;
+                                let phi = 0.5 * (ri.clamp(0.0, 1.0) + rj.clamp(0.0, 1.0));
+                                delta * (1.0 - phi)
+                            };
+                            let (gi, gj) = (grad[i], grad[j]);
+                            let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
+                            let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
+                            -signal * (su * dx + sv * dy) / (mean_density * (r * r + eta * eta).sqrt())
+                        }
+                        Stabilization::ArtificialViscosity => {
+                            let approach = du * dx + dv * dy;
+                            if approach < 0.0 {
+                                let mu = 0.5 * (hi + hj) * approach / (r * r + eta * eta);
+                                -ARTIFICIAL_VISCOSITY * signal * mu / mean_density
+                            } else {
+                                0.0
+                            }
+                        }
+                    };
+                    let coef = mass[j] * ((pi + 0.5 * pi_ij) * fi + (pressure[j] + 0.5 * pi_ij) * fj);
+                    tx += coef * dx;
+                    ty += coef * dy;
+                    dr += mass[j] * (du * dx + dv * dy) * fi;
+                }
+                let b = bed.sample(x[i], y[i]);
+                let (u, v) = (ux[i], uy[i]);
+                let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
+                let slope2 = b.dz_dx * b.dz_dx + b.dz_dy * b.dz_dy;
+                let normal = (g + curvature - (tx * b.dz_dx + ty * b.dz_dy)) / (1.0 + slope2);
+                *ax = -tx - normal * b.dz_dx;
+                *ay = -ty - normal * b.dz_dy;
+                *drho = dr;
+            },
+        );
+    }
+
+    /// Velocity of point j (fluid or ghost) at the end of a step.
+    #[inline]
+    pub(crate) fn velocity_of(&self, j: usize) -> (f64, f64) {
+        if j < self.n {
+            (self.vx[j], self.vy[j])
+        } else {
+            let k = j - self.n;
+            let s = self.ghost_source[k] as usize;
+            self.ghost_mirror[k].vector(self.vx[s], self.vy[s])
+        }
+    }
+
+    #[inline]
+    pub(crate) fn kernel(&self) -> CubicSpline {
+        self.kernel
+    }
+
+    /// Kinetic plus potential energy (J): Σ m (|v|²/2 + g b + g d / 2).
+    pub fn energy_j(&self) -> f64 {
+        (0..self.n)
+            .map(|i| {
+                let b = self.bed.z(self.x[i], self.y[i]);
+                let d = self.depth(i);
+                self.mass[i] * (0.5 * (self.vx[i].powi(2) + self.vy[i].powi(2)) + GRAVITY * (b + 0.5 * d))
+            })
+            .sum()
+    }
+
+    pub fn has_invalid_state(&self) -> bool {
+        (0..self.n).any(|i| {
+            !(self.x[i].is_finite() && self.y[i].is_finite() && self.vx[i].is_finite() && self.vy[i].is_finite())
+                || !self.density[i].is_finite()
+        })
+    }
+}
+
+/// h = ratio · (m / ρ)^(1/D), capped.
+#[inline]
+fn smoothing_length_of(p: &Params, mass: f64, density: f64) -> f64 {
+    let area = mass / density;
+    let h = if p.dim == 1 { p.smoothing_ratio * area } else { p.smoothing_ratio * area.sqrt() };
+    h.min(p.max_smoothing_length)
+}
+
+/// A typical search radius (the 90th percentile) for the cell size: larger ones search more rings.
+fn typical(radius: &[f64]) -> f64 {
+    if radius.is_empty() {
+        return 1.0;
+    }
+    let mut copy = radius.to_vec();
+    let k = (copy.len() * 9 / 10).min(copy.len() - 1);
+    let (_, v, _) = copy.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    v.max(1e-12)
+}
+
+/// Manning friction as a point-implicit factor.
+struct FrictionModel<'a> {
+    manning: &'a ManningField,
+    dim: u8,
+    density_per_depth: f64,
+    width: f64,
+    min_depth: f64,
+}
+
+impl<'a> FrictionModel<'a> {
+    fn new(p: &Params, manning: &'a ManningField) -> Self {
+        FrictionModel {
+            manning,
+            dim: p.dim,
+            density_per_depth: p.density_per_depth,
+            width: p.channel_width_m,
+            min_depth: p.min_friction_depth_m,
+        }
+    }
+
+    /// 1 / (1 + Δt g n² |v| / R^{4/3}), in (0, 1]: friction slows, never reverses.
+    #[inline]
+    fn factor(&self, x: f64, y: f64, density: f64, vx: f64, vy: f64, dt: f64) -> f64 {
+        let n = self.manning.at(x, y);
+        if n == 0.0 {
+            return 1.0;
+        }
+        let depth = density / self.density_per_depth;
+        let radius = if self.dim == 1 { self.width * depth / (self.width + 2.0 * depth) } else { depth };
+        let radius = radius.max(self.min_depth);
+        1.0 / (1.0 + dt * GRAVITY * n * n * vx.hypot(vy) / radius.powf(4.0 / 3.0))
+    }
+}
+
+#[allow(dead_code)]
+fn _assert_send() {
+    fn is_send<T: Send + Sync>() {}
+    is_send::<Simulation>();
+}

@@ -1,0 +1,435 @@
+//! Closed walls: every edge of the domain that is not an open boundary.
+//!
+//! Walls do two jobs. Mirrored ghost particles complete the kernel of particles near a wall
+//! (position reflected across the wall, normal velocity reversed, mass, density and smoothing
+//! length copied; near a convex corner also the ghost of both walls). And no particle may end a
+//! step outside the domain: a step that crosses a wall is reflected at it.
+
+use floodsph_scenario::{Bed, Grid};
+
+/// An affine reflection `p -> m p + t` (a single mirror, or the composition of two at a corner).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mirror {
+    /// Row-major 2 x 2 orthogonal matrix.
+    pub m: [f64; 4],
+    pub t: [f64; 2],
+}
+
+impl Mirror {
+    fn across(normal: [f64; 2], point: [f64; 2]) -> Mirror {
+        let [nx, ny] = normal;
+        let an = point[0] * nx + point[1] * ny;
+        Mirror { m: [1.0 - 2.0 * nx * nx, -2.0 * nx * ny, -2.0 * nx * ny, 1.0 - 2.0 * ny * ny], t: [2.0 * an * nx, 2.0 * an * ny] }
+    }
+
+    /// `self` after `first`.
+    fn after(&self, first: &Mirror) -> Mirror {
+        let a = &self.m;
+        let b = &first.m;
+        Mirror {
+            m: [a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3], a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3]],
+            t: [a[0] * first.t[0] + a[1] * first.t[1] + self.t[0], a[2] * first.t[0] + a[3] * first.t[1] + self.t[1]],
+        }
+    }
+
+    #[inline]
+    pub fn point(&self, x: f64, y: f64) -> (f64, f64) {
+        (self.m[0] * x + self.m[1] * y + self.t[0], self.m[2] * x + self.m[3] * y + self.t[1])
+    }
+
+    #[inline]
+    pub fn vector(&self, x: f64, y: f64) -> (f64, f64) {
+        (self.m[0] * x + self.m[1] * y, self.m[2] * x + self.m[3] * y)
+    }
+
+    /// A velocity gradient G (row-major, G[a][b] = ∂v_a/∂x_b) seen from the mirror: M G Mᵀ.
+    #[inline]
+    pub fn gradient(&self, g: [f64; 4]) -> [f64; 4] {
+        let m = &self.m;
+        // mg = M G
+        let mg = [m[0] * g[0] + m[1] * g[2], m[0] * g[1] + m[1] * g[3], m[2] * g[0] + m[3] * g[2], m[2] * g[1] + m[3] * g[3]];
+        [mg[0] * m[0] + mg[1] * m[1], mg[0] * m[2] + mg[1] * m[3], mg[2] * m[0] + mg[3] * m[1], mg[2] * m[2] + mg[3] * m[3]]
+    }
+}
+
+/// A wall segment from `a` to `b` with the fluid on the side of `normal`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Segment {
+    a: [f64; 2],
+    b: [f64; 2],
+    normal: [f64; 2],
+}
+
+impl Segment {
+    fn length(&self) -> f64 {
+        (self.b[0] - self.a[0]).hypot(self.b[1] - self.a[1])
+    }
+    /// Signed distance of p from the wall line (positive on the fluid side) and the position of
+    /// its foot along the segment, as a fraction.
+    fn project(&self, x: f64, y: f64) -> (f64, f64) {
+        let d = (x - self.a[0]) * self.normal[0] + (y - self.a[1]) * self.normal[1];
+        let (tx, ty) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
+        let s = ((x - self.a[0]) * tx + (y - self.a[1]) * ty) / (tx * tx + ty * ty);
+        (d, s)
+    }
+}
+
+/// The walls of a domain.
+#[derive(Debug, Clone)]
+pub enum Walls {
+    /// A 1D channel from `xmin` to `xmax`.
+    Channel { xmin: f64, xmax: f64 },
+    /// Plan view: wall segments binned on a coarse grid for lookup.
+    Plan(PlanWalls),
+}
+
+#[derive(Debug, Clone)]
+pub struct PlanWalls {
+    segments: Vec<Segment>,
+    origin: [f64; 2],
+    bin_size: f64,
+    nx: usize,
+    ny: usize,
+    bin_start: Vec<u32>,
+    bin_segments: Vec<u32>,
+}
+
+/// What the domain is, for inside tests.
+#[derive(Debug, Clone)]
+pub enum Domain {
+    Interval { xmin: f64, xmax: f64 },
+    Rectangle { xmin: f64, ymin: f64, xmax: f64, ymax: f64 },
+    Cells(Grid),
+}
+
+impl Domain {
+    pub fn of(bed: &Bed, dim: u8) -> Domain {
+        match bed {
+            Bed::Profile { x, .. } => Domain::Interval { xmin: x[0], xmax: x[x.len() - 1] },
+            Bed::Plane { xmin, xmax, .. } if dim == 1 => Domain::Interval { xmin: *xmin, xmax: *xmax },
+            Bed::Plane { xmin, ymin, xmax, ymax, .. } => {
+                Domain::Rectangle { xmin: *xmin, ymin: *ymin, xmax: *xmax, ymax: *ymax }
+            }
+            Bed::Grid(g) if dim == 1 => Domain::Interval { xmin: g.x0, xmax: g.xmax() },
+            Bed::Grid(g) => Domain::Cells(g.clone()),
+        }
+    }
+
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        match self {
+            Domain::Interval { xmin, xmax } => x >= *xmin && x <= *xmax,
+            Domain::Rectangle { xmin, ymin, xmax, ymax } => x >= *xmin && x <= *xmax && y >= *ymin && y <= *ymax,
+            Domain::Cells(g) => g.contains(x, y),
+        }
+    }
+
+    /// (xmin, ymin, xmax, ymax); in 1D y is 0..0.
+    pub fn bounds(&self) -> [f64; 4] {
+        match self {
+            Domain::Interval { xmin, xmax } => [*xmin, 0.0, *xmax, 0.0],
+            Domain::Rectangle { xmin, ymin, xmax, ymax } => [*xmin, *ymin, *xmax, *ymax],
+            Domain::Cells(g) => [g.x0, g.y0, g.xmax(), g.ymax()],
+        }
+    }
+}
+
+/// Most ghosts one particle can need (two walls and their corner, with room to spare).
+pub const MAX_GHOSTS_PER_PARTICLE: usize = 8;
+
+impl Walls {
+    pub fn of(domain: &Domain, typical_radius: f64) -> Walls {
+        let segments = match domain {
+            Domain::Interval { xmin, xmax } => return Walls::Channel { xmin: *xmin, xmax: *xmax },
+            Domain::Rectangle { xmin, ymin, xmax, ymax } => vec![
+                Segment { a: [*xmin, *ymin], b: [*xmax, *ymin], normal: [0.0, 1.0] },
+                Segment { a: [*xmax, *ymin], b: [*xmax, *ymax], normal: [-1.0, 0.0] },
+                Segment { a: [*xmax, *ymax], b: [*xmin, *ymax], normal: [0.0, -1.0] },
+                Segment { a: [*xmin, *ymax], b: [*xmin, *ymin], normal: [1.0, 0.0] },
+            ],
+            Domain::Cells(g) => grid_walls(g),
+        };
+        let [xmin, ymin, xmax, ymax] = domain.bounds();
+        let extent = (xmax - xmin).max(ymax - ymin);
+        let bin_size = typical_radius.max(extent / 1024.0).max(1e-9);
+        let nx = ((xmax - xmin) / bin_size).ceil() as usize + 1;
+        let ny = ((ymax - ymin) / bin_size).ceil() as usize + 1;
+        let mut per_bin: Vec<Vec<u32>> = vec![Vec::new(); nx * ny];
+        for (k, s) in segments.iter().enumerate() {
+            let (x0, x1) = (s.a[0].min(s.b[0]), s.a[0].max(s.b[0]));
+            let (y0, y1) = (s.a[1].min(s.b[1]), s.a[1].max(s.b[1]));
+            let clampx = |v: f64| (((v - xmin) / bin_size).floor().max(0.0) as usize).min(nx - 1);
+            let clampy = |v: f64| (((v - ymin) / bin_size).floor().max(0.0) as usize).min(ny - 1);
+            for by in clampy(y0)..=clampy(y1) {
+                for bx in clampx(x0)..=clampx(x1) {
+                    per_bin[by * nx + bx].push(k as u32);
+                }
+            }
+        }
+        let mut bin_start = Vec::with_capacity(nx * ny + 1);
+        let mut bin_segments = Vec::new();
+        bin_start.push(0);
+        for b in &per_bin {
+            bin_segments.extend_from_slice(b);
+            bin_start.push(bin_segments.len() as u32);
+        }
+        Walls::Plan(PlanWalls { segments, origin: [xmin, ymin], bin_size, nx, ny, bin_start, bin_segments })
+    }
+
+    /// The mirrors that make ghosts of a particle at (x, y) for kernels reaching `radius`.
+    /// Returns how many were written to `out`.
+    pub fn ghosts(&self, x: f64, y: f64, radius: f64, out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE]) -> usize {
+        match self {
+            Walls::Channel { xmin, xmax } => {
+                let mut n = 0;
+                if x - xmin < radius {
+                    out[n] = Mirror::across([1.0, 0.0], [*xmin, 0.0]);
+                    n += 1;
+                }
+                if xmax - x < radius {
+                    out[n] = Mirror::across([-1.0, 0.0], [*xmax, 0.0]);
+                    n += 1;
+                }
+                n
+            }
+            Walls::Plan(w) => w.ghosts(x, y, radius, out),
+        }
+    }
+
+    /// Keep a step from `(x0, y0)` to `(x1, y1)` inside: a crossing is reflected at the wall
+    /// together with the velocity's normal component. Returns the end point and velocity.
+    pub fn constrain(&self, x0: f64, y0: f64, x1: f64, y1: f64, vx: f64, vy: f64) -> (f64, f64, f64, f64) {
+        match self {
+            Walls::Channel { xmin, xmax } => {
+                let (mut x, mut v) = (x1, vx);
+                for _ in 0..4 {
+                    if x < *xmin {
+                        x = 2.0 * xmin - x;
+                        v = v.abs();
+                    } else if x > *xmax {
+                        x = 2.0 * xmax - x;
+                        v = -v.abs();
+                    } else {
+                        break;
+                    }
+                }
+                if x < *xmin || x > *xmax {
+                    (x0, y0, 0.0, vy)
+                } else {
+                    (x, y1, v, vy)
+                }
+            }
+            Walls::Plan(w) => w.constrain(x0, y0, x1, y1, vx, vy),
+        }
+    }
+}
+
+impl PlanWalls {
+    fn for_each_segment_near(&self, xa: f64, ya: f64, xb: f64, yb: f64, mut f: impl FnMut(usize)) {
+        let bx = |v: f64| (((v - self.origin[0]) / self.bin_size).floor().max(0.0) as usize).min(self.nx - 1);
+        let by = |v: f64| (((v - self.origin[1]) / self.bin_size).floor().max(0.0) as usize).min(self.ny - 1);
+        // Segments may sit in several bins: report each once (lists are short).
+        let mut seen = [u32::MAX; 32];
+        let mut n_seen = 0;
+        for j in by(ya.min(yb))..=by(ya.max(yb)) {
+            for i in bx(xa.min(xb))..=bx(xa.max(xb)) {
+                let b = j * self.nx + i;
+                for &k in &self.bin_segments[self.bin_start[b] as usize..self.bin_start[b + 1] as usize] {
+                    if seen[..n_seen].contains(&k) {
+                        continue;
+                    }
+                    if n_seen < seen.len() {
+                        seen[n_seen] = k;
+                        n_seen += 1;
+                    }
+                    f(k as usize);
+                }
+            }
+        }
+    }
+
+    fn ghosts(&self, x: f64, y: f64, radius: f64, out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE]) -> usize {
+        let mut walls = [0usize; 4];
+        let mut n_walls = 0;
+        self.for_each_segment_near(x - radius, y - radius, x + radius, y + radius, |k| {
+            let s = &self.segments[k];
+            let (d, f) = s.project(x, y);
+            let tol = 1e-9 / s.length().max(1e-300);
+            if d >= 0.0 && d < radius && (-tol..=1.0 + tol).contains(&f) && n_walls < walls.len() {
+                // Collinear pieces of one wall (never merged across a corner) give one ghost.
+                let dup = walls[..n_walls].iter().any(|&o| {
+                    let so: &Segment = &self.segments[o];
+                    so.normal == s.normal && (so.project(x, y).0 - d).abs() < 1e-12
+                });
+                if !dup {
+                    walls[n_walls] = k;
+                    n_walls += 1;
+                }
+            }
+        });
+        let mut n = 0;
+        for &k in &walls[..n_walls] {
+            let s = &self.segments[k];
+            out[n] = Mirror::across(s.normal, s.a);
+            n += 1;
+        }
+        // Corners: the ghost of the ghost for every pair of walls that are not parallel.
+        for p in 0..n_walls {
+            for q in p + 1..n_walls {
+                let (sp, sq) = (&self.segments[walls[p]], &self.segments[walls[q]]);
+                let cross = sp.normal[0] * sq.normal[1] - sp.normal[1] * sq.normal[0];
+                if cross.abs() > 1e-9 && n < MAX_GHOSTS_PER_PARTICLE {
+                    out[n] = out[q].after(&out[p]);
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    fn constrain(&self, x0: f64, y0: f64, x1: f64, y1: f64, vx: f64, vy: f64) -> (f64, f64, f64, f64) {
+        let (mut sx, mut sy) = (x0, y0);
+        let (mut ex, mut ey) = (x1, y1);
+        let (mut ux, mut uy) = (vx, vy);
+        let mut last: Option<usize> = None;
+        for _ in 0..4 {
+            // The first wall the path (sx, sy) -> (ex, ey) crosses from the fluid side.
+            let mut first: Option<(f64, usize)> = None;
+            self.for_each_segment_near(sx, sy, ex, ey, |k| {
+                if Some(k) == last {
+                    return;
+                }
+                let s = &self.segments[k];
+                let (d0, _) = s.project(sx, sy);
+                let (d1, _) = s.project(ex, ey);
+                if d0 >= 0.0 && d1 < 0.0 {
+                    let frac = d0 / (d0 - d1);
+                    let (px, py) = (sx + frac * (ex - sx), sy + frac * (ey - sy));
+                    let (_, f) = s.project(px, py);
+                    if (0.0..=1.0).contains(&f) && first.is_none_or(|(g, _)| frac < g) {
+                        first = Some((frac, k));
+                    }
+                }
+            });
+            let Some((frac, k)) = first else {
+                return (ex, ey, ux, uy);
+            };
+            let s = &self.segments[k];
+            let (px, py) = (sx + frac * (ex - sx), sy + frac * (ey - sy));
+            let (d1, _) = s.project(ex, ey);
+            ex -= 2.0 * d1 * s.normal[0];
+            ey -= 2.0 * d1 * s.normal[1];
+            let vn = ux * s.normal[0] + uy * s.normal[1];
+            if vn < 0.0 {
+                ux -= 2.0 * vn * s.normal[0];
+                uy -= 2.0 * vn * s.normal[1];
+            }
+            sx = px;
+            sy = py;
+            last = Some(k);
+        }
+        // Still crossing after several reflections (a needle of a domain): stay put.
+        (x0, y0, 0.0, 0.0)
+    }
+}
+
+/// Wall segments along the edges between cells inside the domain and cells outside it (or the
+/// grid's edge), merged into maximal straight runs. Normals point into the fluid.
+fn grid_walls(g: &Grid) -> Vec<Segment> {
+    let inside = |c: isize, r: isize| -> bool {
+        c >= 0 && r >= 0 && (c as usize) < g.ncols && (r as usize) < g.nrows && !g.at(c as usize, r as usize).is_nan()
+    };
+    let cs = g.cell_size;
+    let mut segments = Vec::new();
+    // Horizontal edges at y = y0 + r cs, between row r-1 (below) and row r (above).
+    for r in 0..=g.nrows as isize {
+        for (below_inside, normal) in [(false, [0.0, 1.0]), (true, [0.0, -1.0])] {
+            let mut run: Option<isize> = None;
+            for c in 0..=g.ncols as isize {
+                let wall = c < g.ncols as isize && inside(c, r - 1) == below_inside && inside(c, r) != below_inside;
+                match (wall, run) {
+                    (true, None) => run = Some(c),
+                    (false, Some(c0)) => {
+                        let y = g.y0 + r as f64 * cs;
+                        let (xa, xb) = (g.x0 + c0 as f64 * cs, g.x0 + c as f64 * cs);
+                        // Orientation does not matter for the tests used; keep a before b in x.
+                        segments.push(Segment { a: [xa, y], b: [xb, y], normal });
+                        run = None;
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    // Vertical edges at x = x0 + c cs, between column c-1 (west) and column c (east).
+    for c in 0..=g.ncols as isize {
+        for (west_inside, normal) in [(false, [1.0, 0.0]), (true, [-1.0, 0.0])] {
+            let mut run: Option<isize> = None;
+            for r in 0..=g.nrows as isize {
+                let wall = r < g.nrows as isize && inside(c - 1, r) == west_inside && inside(c, r) != west_inside;
+                match (wall, run) {
+                    (true, None) => run = Some(r),
+                    (false, Some(r0)) => {
+                        let x = g.x0 + c as f64 * cs;
+                        let (ya, yb) = (g.y0 + r0 as f64 * cs, g.y0 + r as f64 * cs);
+                        segments.push(Segment { a: [x, ya], b: [x, yb], normal });
+                        run = None;
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    segments
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rect() -> Walls {
+        Walls::of(&Domain::Rectangle { xmin: 0.0, ymin: 0.0, xmax: 10.0, ymax: 5.0 }, 1.0)
+    }
+
+    #[test]
+    fn corner_particle_gets_three_ghosts() {
+        let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
+        let n = rect().ghosts(0.3, 0.4, 1.0, &mut out);
+        assert_eq!(n, 3);
+        let mut pts: Vec<(f64, f64)> = out[..n].iter().map(|m| m.point(0.3, 0.4)).collect();
+        pts.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
+        assert!(close(pts[0], (-0.3, -0.4)) && close(pts[1], (-0.3, 0.4)) && close(pts[2], (0.3, -0.4)), "{pts:?}");
+        assert_eq!(rect().ghosts(5.0, 2.5, 1.0, &mut out), 0);
+    }
+
+    #[test]
+    fn crossing_step_is_reflected() {
+        let (x, y, vx, vy) = rect().constrain(9.9, 2.0, 10.3, 2.1, 4.0, 1.0);
+        assert!((x - 9.7).abs() < 1e-12 && (y - 2.1).abs() < 1e-12);
+        assert_eq!((vx, vy), (-4.0, 1.0));
+        // Through a corner: both components reflect.
+        let (x, y, _, _) = rect().constrain(9.9, 4.9, 10.2, 5.3, 3.0, 4.0);
+        assert!(x <= 10.0 && y <= 5.0, "{x} {y}");
+    }
+
+    #[test]
+    fn grid_walls_surround_nodata() {
+        // 3 x 3 cells, the centre one outside the domain.
+        let mut values = vec![1.0; 9];
+        values[4] = f64::NAN;
+        let g = Grid { x0: 0.0, y0: 0.0, cell_size: 1.0, ncols: 3, nrows: 3, values };
+        let segs = grid_walls(&g);
+        // Outer boundary: 4 straight walls; the hole: 4 walls.
+        assert_eq!(segs.len(), 8, "{segs:?}");
+        let w = Walls::of(&Domain::Cells(g), 1.0);
+        let (x, y, _, _) = w.constrain(0.5, 1.5, 1.2, 1.5, 1.0, 0.0);
+        assert!((x - 0.8).abs() < 1e-12 && y == 1.5);
+    }
+
+    #[test]
+    fn mirrored_gradient() {
+        let m = Mirror::across([1.0, 0.0], [0.0, 0.0]);
+        // v = (a x + b y, c x + d y) mirrored in x: v'(x, y) = (-v_x(-x, y), v_y(-x, y)).
+        assert_eq!(m.gradient([1.0, 2.0, 3.0, 4.0]), [1.0, -2.0, -3.0, 4.0]);
+    }
+}
