@@ -41,6 +41,8 @@ enum Command {
     },
     /// Check a scenario file without running it.
     Validate { file: PathBuf },
+    /// Run the job service (HTTP API, job queue in SQLite, worker pool); see docs/service.md.
+    Serve(floodsph_server::ServeArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -62,6 +64,7 @@ pub fn main() -> ExitCode {
             threads,
             quiet,
         } => run(&file, &out, threads, quiet),
+        Command::Serve(args) => floodsph_server::serve_blocking(args).map_err(anyhow::Error::from),
         Command::Validate { file } => load(&file).map(|p| {
             println!(
                 "{}: valid ({}D, {} s)",
