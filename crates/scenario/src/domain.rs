@@ -354,7 +354,8 @@ fn touching(f: f64, tol: f64) -> (isize, isize, bool) {
 fn on_grid_edge(g: &Grid, p: [f64; 2]) -> bool {
     let fx = (p[0] - g.x0) / g.cell_size;
     let fy = (p[1] - g.y0) / g.cell_size;
-    if !(fx.is_finite() && fy.is_finite()) {
+    // Far off the grid (this also keeps the index arithmetic below from overflowing).
+    if !(fx >= -1.0 && fy >= -1.0 && fx <= g.ncols as f64 + 1.0 && fy <= g.nrows as f64 + 1.0) {
         return false;
     }
     let (c0, c1, on_x_line) = touching(fx, 1e-6);
@@ -380,7 +381,7 @@ fn on_grid_edge(g: &Grid, p: [f64; 2]) -> bool {
 fn near_grid_edge(g: &Grid, p: [f64; 2]) -> bool {
     let c = ((p[0] - g.x0) / g.cell_size).floor();
     let r = ((p[1] - g.y0) / g.cell_size).floor();
-    if !(c.is_finite() && r.is_finite()) {
+    if !(c >= -2.0 && r >= -2.0 && c <= g.ncols as f64 + 2.0 && r <= g.nrows as f64 + 2.0) {
         return false;
     }
     let (c, r) = (c as isize, r as isize);

@@ -1330,3 +1330,64 @@ fn grid_helpers() {
     assert!(!g.is_domain_cell(-1, 0));
     assert_eq!(g.domain_cell_count(), 12);
 }
+
+/// Every number of the base scenarios replaced in turn by extreme values: refused or accepted,
+/// never a panic.
+#[test]
+fn extreme_numbers_never_panic() {
+    fn pointers(v: &Value, at: String, out: &mut Vec<String>) {
+        match v {
+            Value::Number(_) => out.push(at),
+            Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .for_each(|(i, x)| pointers(x, format!("{at}/{i}"), out)),
+            Value::Object(m) => m
+                .iter()
+                .for_each(|(k, x)| pointers(x, format!("{at}/{k}"), out)),
+            _ => {}
+        }
+    }
+    let extremes = [
+        json!(-1e300),
+        json!(1e300),
+        json!(0),
+        json!(-0.0),
+        json!(1e-300),
+        json!(u64::MAX),
+        json!(i64::MIN),
+    ];
+    let dir = std::env::temp_dir();
+    for base in [plane_2d(), channel_1d(), grid_2d()] {
+        let mut numbers = Vec::new();
+        pointers(&base, String::new(), &mut numbers);
+        for pointer in &numbers {
+            for x in &extremes {
+                let v = with(base.clone(), &[(pointer, x.clone())]);
+                if let Ok(s) = parse(&v.to_string()) {
+                    let _ = prepare(&s, FileAccess::RelativeTo(&dir));
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn far_away_segment_ends_are_refused_not_a_panic() {
+    assert_refused(
+        &with(
+            grid_2d(),
+            &[("/boundaries/1/segment", json!([[-1e300, 0], [0, 10]]))],
+        ),
+        "boundaries[1].segment[0]",
+        "not on the domain's edge",
+    );
+    assert_refused(
+        &with(
+            grid_2d(),
+            &[("/boundaries/1/segment", json!([[0, 1e300], [0, 10]]))],
+        ),
+        "boundaries[1].segment[0]",
+        "not on the domain's edge",
+    );
+}
