@@ -29,7 +29,8 @@ pub struct ServeArgs {
     #[arg(long, env = "FLOODSPH_LEASE_S", default_value_t = 30.0)]
     pub lease_s: f64,
     /// Test hooks (magic scenario names that make a run panic or slow down). Never in production.
-    #[arg(long, env = "FLOODSPH_TEST_HOOKS", hide = true)]
+    #[arg(long, env = "FLOODSPH_TEST_HOOKS", hide = true,
+          value_parser = clap::builder::BoolishValueParser::new())]
     pub test_hooks: bool,
 }
 

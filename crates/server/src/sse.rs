@@ -84,11 +84,23 @@ pub(crate) async fn events(
             if c.done || *c.shutdown.borrow() {
                 return None;
             }
+            // The status first, the events second: a finished job's `done` is written with its
+            // final status, so if the job was finished before the read and the read found
+            // nothing after `after`, the client has seen everything. (The other order could end
+            // the stream between a finish and its events.)
+            let finished = match c.state.store().job(c.job).await {
+                Ok(job) => job.is_none_or(|j| j.status.is_finished()),
+                Err(e) => {
+                    tracing::error!(job = %c.job, error = %e, "reading the job");
+                    return None;
+                }
+            };
             match c.state.store().events_after(c.job, c.after, 500).await {
                 Ok(evs) if !evs.is_empty() => {
                     c.buffered.extend(evs);
                     continue;
                 }
+                Ok(_) if finished => return None,
                 Ok(_) => {}
                 Err(e) => {
                     // The client reconnects with Last-Event-ID and loses nothing.
