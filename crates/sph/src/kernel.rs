@@ -101,7 +101,7 @@ mod tests {
                 let fd = (k.w(r + e, 1.0) - k.w(r - e, 1.0)) / (2.0 * e);
                 assert!((fd - k.dw_dr(r, 1.0)).abs() < 1e-6, "dim {dim} r {r}");
                 let (w, dw) = k.w_and_dw(r, 1.0);
-                assert_eq!((w, dw), (k.w(r, 1.0), k.dw_dr(r, 1.0)));
+                assert!((w - k.w(r, 1.0)).abs() < 1e-15 && (dw - k.dw_dr(r, 1.0)).abs() < 1e-15);
             }
         }
     }

@@ -151,25 +151,18 @@ pub(crate) fn seed(prepared: &Prepared, params: &Params) -> Seed {
         vy: Vec::new(),
         mass: Vec::new(),
         density: Vec::new(),
-        interior: Vec::new(),
     };
-    // Lattice sites: 1 = water, 0 = dry, 2 = outside the domain (ghosts stand in there).
-    let mut site = vec![0u8; lattice.nx * lattice.ny];
-    let mut index = Vec::new();
     let cell = if dim == 1 { lattice.dx } else { lattice.dx * lattice.dy };
     for j in 0..lattice.ny {
         for i in 0..lattice.nx {
             let (x, y) = lattice.point(i, j, dim);
             if !domain.contains(x, y) {
-                site[j * lattice.nx + i] = 2;
                 continue;
             }
             let (depth, v) = initial_water(regions, bed.z(x, y), x, y, dim);
             if depth <= 0.0 {
                 continue;
             }
-            site[j * lattice.nx + i] = 1;
-            index.push((i, j));
             seed.x.push(x);
             seed.y.push(y);
             seed.vx.push(v[0]);
@@ -177,27 +170,6 @@ pub(crate) fn seed(prepared: &Prepared, params: &Params) -> Seed {
             seed.mass.push(params.density_per_depth * depth * cell);
             seed.density.push(params.density_per_depth * depth);
         }
-    }
-    // Interior: no dry site within the kernel's support.
-    let reach = (2.0 * params.smoothing_ratio).ceil() as isize;
-    let support = 2.0 * params.smoothing_ratio * params.spacing_m;
-    for &(i, j) in &index {
-        let mut interior = true;
-        'search: for dj in -reach..=reach {
-            for di in -reach..=reach {
-                let (ii, jj) = (i as isize + di, j as isize + dj);
-                let (ox, oy) = (di as f64 * lattice.dx, dj as f64 * lattice.dy);
-                if (dim == 1 && dj != 0) || ox.hypot(if dim == 1 { 0.0 } else { oy }) >= support {
-                    continue;
-                }
-                let outside_lattice = ii < 0 || jj < 0 || ii >= lattice.nx as isize || jj >= lattice.ny as isize;
-                if !outside_lattice && site[jj as usize * lattice.nx + ii as usize] == 0 {
-                    interior = false;
-                    break 'search;
-                }
-            }
-        }
-        seed.interior.push(interior);
     }
     seed
 }

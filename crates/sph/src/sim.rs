@@ -25,8 +25,6 @@ const SEARCH_MARGIN: f64 = 1.2;
 /// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap.
 const DENSITY_TOLERANCE: f64 = 1e-10;
 const DENSITY_MAX_ITERATIONS: usize = 30;
-/// Mass-correction sweeps at start-up (see `correct_initial_masses`).
-const MASS_CORRECTION_SWEEPS: usize = 8;
 /// The grad-h factor Ω is kept in this range: near-isolated particles have no meaningful one.
 const OMEGA_RANGE: (f64, f64) = (0.5, 2.0);
 /// Artificial-viscosity coefficient α_v.
@@ -71,6 +69,9 @@ pub struct Simulation {
     velocity_gradient: Vec<[f64; 4]>,
     /// Search radius 2 H of each point for this step.
     search_radius: Vec<f64>,
+    /// Bed elevation under each point (a ghost carries its source's, so the mirrored surface is
+    /// level with the real one).
+    bed_z: Vec<f64>,
     // Fluid particles only.
     pub(crate) vx: Vec<f64>,
     pub(crate) vy: Vec<f64>,
@@ -90,8 +91,7 @@ pub struct Simulation {
     pub wall_reflections: u64,
 }
 
-/// Initial particles: positions, velocities, masses, target densities, and whether each one's
-/// kernel lies wholly in water (or behind walls).
+/// Initial particles: positions, velocities, masses and first guesses of their densities.
 pub(crate) struct Seed {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
@@ -99,7 +99,6 @@ pub(crate) struct Seed {
     pub vy: Vec<f64>,
     pub mass: Vec<f64>,
     pub density: Vec<f64>,
-    pub interior: Vec<bool>,
 }
 
 impl Simulation {
@@ -131,6 +130,7 @@ impl Simulation {
             pressure: vec![0.0; n],
             velocity_gradient: vec![[0.0; 4]; n],
             search_radius: vec![0.0; n],
+            bed_z: vec![0.0; n],
             vx: seed.vx,
             vy: seed.vy,
             ax: vec![0.0; n],
@@ -146,7 +146,6 @@ impl Simulation {
             wall_reflections: 0,
             params,
         };
-        sim.correct_initial_masses(&seed.density, &seed.interior);
         sim.evaluate(0.0);
         sim
     }
@@ -164,27 +163,6 @@ impl Simulation {
     /// Total water volume (m³): exact, since masses are fixed.
     pub fn volume_m3(&self) -> f64 {
         self.mass[..self.n].iter().sum::<f64>() / WATER_DENSITY
-    }
-
-    /// The initial particle masses make the SPH depth equal the prescribed one at every
-    /// particle whose kernel lies wholly in water: plain lattice masses (ρw d Δx^D) give the
-    /// kernel-smoothed depth instead, an O(h²) error that sets a lake at rest in motion. Particles
-    /// near a dry edge keep their lattice mass, so the volume there is what the user gave.
-    fn correct_initial_masses(&mut self, target_density: &[f64], interior: &[bool]) {
-        if !interior.iter().any(|&i| i) {
-            return;
-        }
-        for _ in 0..MASS_CORRECTION_SWEEPS {
-            self.prepare_neighbours(0.0);
-            self.compute_density();
-            for i in 0..self.n {
-                if interior[self.id[i] as usize] {
-                    let target = target_density[self.id[i] as usize];
-                    self.mass[i] *= target / self.density[i];
-                    self.density[i] = target;
-                }
-            }
-        }
     }
 
     /// The largest stable step: CFL · min h / (c + |v|).
@@ -309,7 +287,7 @@ impl Simulation {
         for v in [&mut self.x, &mut self.y, &mut self.ux, &mut self.uy, &mut self.mass, &mut self.density] {
             v.truncate(n);
         }
-        for v in [&mut self.smoothing_length, &mut self.pressure, &mut self.search_radius] {
+        for v in [&mut self.smoothing_length, &mut self.pressure, &mut self.search_radius, &mut self.bed_z] {
             v.truncate(n);
         }
         self.velocity_gradient.truncate(n);
@@ -338,6 +316,10 @@ impl Simulation {
         apply(&mut self.id, order);
         self.pressure.resize(self.n, 0.0);
         self.velocity_gradient.resize(self.n, [0.0; 4]);
+        let bed = &self.bed;
+        let (x, y) = (&self.x, &self.y);
+        self.bed_z.resize(self.n, 0.0);
+        self.bed_z.par_iter_mut().enumerate().for_each(|(i, z)| *z = bed.z(x[i], y[i]));
     }
 
     /// Mirror every particle near a wall. A ghost of j is needed by a particle i within
@@ -369,6 +351,7 @@ impl Simulation {
             self.pressure.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius.push(self.search_radius[s]);
+            self.bed_z.push(self.bed_z[s]);
             self.ghost_source.push(src);
             self.ghost_mirror.push(mirror);
         }
@@ -492,13 +475,22 @@ impl Simulation {
         }
     }
 
-    /// Accelerations: the symmetric internal force with stabilisation, then the bed-following
-    /// term. dv/dt = −t − [(g + v·K·v − t·∇b) / (1 + |∇b|²)] ∇b.
+    /// Accelerations: the symmetric internal force t with stabilisation, and the bed.
+    ///
+    /// The bed-following form is dv/dt = −t − [(g + v·K·v − t·∇b) / (1 + |∇b|²)] ∇b
+    ///   = −t − g∇b − [(v·K·v − (t + g∇b)·∇b) / (1 + |∇b|²)] ∇b.
+    /// The leading g∇b is taken as the same pair sum as t, applied to the bed:
+    /// G_i = ρ* Σ_j V_j (b_j − b_i) (P_i ∇W(h_i) + P_j ∇W(h_j)) (ρ* = density per unit depth).
+    /// Then t + G = ρ* Σ_j V_j (d_j + b_j − b_i)(…) vanishes identically for a level surface up
+    /// to the particles' zeroth-moment error, whatever the bed's shape, steps included: a lake at
+    /// rest stays at rest. A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
+    /// ∇b in the bracket is G/g for the same reason; K is the bed interpolant's Hessian.
     fn compute_forces(&mut self) {
         let kernel = self.kernel;
         let g = GRAVITY;
         let dpd = self.params.density_per_depth;
         let stabilization = self.params.stabilization;
+        let bed_z = &self.bed_z;
         let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed) = (
             &self.x,
             &self.y,
@@ -517,6 +509,7 @@ impl Simulation {
                 let (hi, pi) = (h[i], pressure[i]);
                 let ci = (g * density[i] / dpd).sqrt() + ux[i].hypot(uy[i]);
                 let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
+                let (mut bx, mut by) = (0.0, 0.0);
                 for &j in lists.of(i) {
                     let j = j as usize;
                     let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
@@ -561,15 +554,21 @@ impl Simulation {
                     let coef = mass[j] * ((pi + 0.5 * pi_ij) * fi + (pressure[j] + 0.5 * pi_ij) * fj);
                     tx += coef * dx;
                     ty += coef * dy;
+                    let bed_coef = dpd * mass[j] / density[j] * (bed_z[j] - bed_z[i]) * (pi * fi + pressure[j] * fj);
+                    bx += bed_coef * dx;
+                    by += bed_coef * dy;
                     dr += mass[j] * (du * dx + dv * dy) * fi;
                 }
+
                 let b = bed.sample(x[i], y[i]);
                 let (u, v) = (ux[i], uy[i]);
                 let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
-                let slope2 = b.dz_dx * b.dz_dx + b.dz_dy * b.dz_dy;
-                let normal = (g + curvature - (tx * b.dz_dx + ty * b.dz_dy)) / (1.0 + slope2);
-                *ax = -tx - normal * b.dz_dx;
-                *ay = -ty - normal * b.dz_dy;
+                let (sx, sy) = (bx / g, by / g);
+                let slope2 = sx * sx + sy * sy;
+                let (nx, ny) = (tx + bx, ty + by);
+                let correction = (curvature - (nx * sx + ny * sy)) / (1.0 + slope2);
+                *ax = -nx - correction * sx;
+                *ay = -ny - correction * sy;
                 *drho = dr;
             },
         );
