@@ -55,7 +55,7 @@ pub enum ServeError {
 pub struct Server {
     addr: SocketAddr,
     state: AppState,
-    shutdown: watch::Sender<bool>,
+    shutdown: Arc<watch::Sender<bool>>,
     task: tokio::task::JoinHandle<Result<(), ServeError>>,
 }
 
@@ -117,6 +117,10 @@ pub async fn start_on(listener: TcpListener, settings: Settings) -> Result<Serve
     }
     let pool = Arc::new(pool.build()?);
     let (shutdown_tx, shutdown_rx) = watch::channel(false);
+    // The serving task keeps the sender alive: receivers then only ever see `true`, never a
+    // closed channel (which would make their `changed()` return at once, in a loop).
+    let shutdown_tx = Arc::new(shutdown_tx);
+    let keep_sender = shutdown_tx.clone();
     let state = AppState::new(store.clone(), settings.clone(), shutdown_rx.clone());
     let workers = tokio::spawn(worker::run_pool(state.clone(), pool));
     let app = router(state.clone());
@@ -133,6 +137,7 @@ pub async fn start_on(listener: TcpListener, settings: Settings) -> Result<Serve
             tracing::error!("workers did not stop in time; their leases will expire");
         }
         store.close().await;
+        drop(keep_sender);
         served.map_err(ServeError::Http)
     });
     tracing::info!(%addr, "floodsph serving");

@@ -78,7 +78,7 @@ pub(crate) async fn events(
                 let event = Event::default()
                     .id(ev.seq.to_string())
                     .event(ev.kind)
-                    .data(ev.payload.to_string());
+                    .data(ev.payload);
                 return Some((Ok(event), c));
             }
             if c.done || *c.shutdown.borrow() {

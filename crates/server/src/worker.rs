@@ -374,6 +374,10 @@ async fn record(
     let mut open = true;
     while open || !pending.is_empty() || progress_dirty {
         let mut force = false;
+        // Also when the shutdown began before this run did (the select below only sees changes).
+        if *shutdown.borrow() {
+            stop.shutdown.store(true, Ordering::Relaxed);
+        }
         if open {
             tokio::select! {
                 msg = rx.recv() => match msg {
@@ -381,7 +385,7 @@ async fn record(
                         pending.extend(samples.into_iter().enumerate().map(|(g, sample)| SampleRow {
                             output_idx: index,
                             gauge_idx: g as u32,
-                            sample,
+                            sample: without_negative_zero(sample),
                         }));
                         if pending.len() < MAX_BATCH_ROWS {
                             continue;
@@ -466,6 +470,20 @@ async fn record(
                 }
             }
         }
+    }
+}
+
+/// SQLite stores a whole REAL as an integer, so -0 reads back as 0: stream what the database
+/// will give back. (Equal as numbers, and the same in the CSV.)
+fn without_negative_zero(s: GaugeSample) -> GaugeSample {
+    let z = |v: Option<f64>| v.map(|x| if x == 0.0 { 0.0 } else { x });
+    GaugeSample {
+        t: if s.t == 0.0 { 0.0 } else { s.t },
+        depth: z(s.depth),
+        level: z(s.level),
+        vx: z(s.vx),
+        vy: z(s.vy),
+        discharge: z(s.discharge),
     }
 }
 

@@ -159,7 +159,8 @@ pub enum CancelOutcome {
 pub struct Event {
     pub seq: i64,
     pub kind: String,
-    pub payload: Value,
+    /// JSON text as written (not re-encoded, so numbers stay exactly as the writer wrote them).
+    pub payload: String,
 }
 
 /// How a run ended, for [`Store::finish`].
@@ -592,15 +593,9 @@ impl Store {
         .bind(limit as i64)
         .fetch_all(&self.reader)
         .await?;
-        rows.into_iter()
-            .map(|(seq, kind, payload)| {
-                Ok(Event {
-                    seq,
-                    kind,
-                    payload: serde_json::from_str(&payload)
-                        .map_err(|e| StoreError::corrupt("job_events", e))?,
-                })
-            })
-            .collect()
+        Ok(rows
+            .into_iter()
+            .map(|(seq, kind, payload)| Event { seq, kind, payload })
+            .collect())
     }
 }
