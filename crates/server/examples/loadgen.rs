@@ -164,6 +164,7 @@ async fn phase(name: &str, busy: bool, a: &Args) {
         .pool_max_idle_per_host(a.concurrency)
         .build()
         .unwrap();
+    let mut busy_id = None;
     if busy {
         let r = client
             .post(format!("{base}/v1/jobs"))
@@ -192,6 +193,7 @@ async fn phase(name: &str, busy: bool, a: &Args) {
             assert_ne!(j["status"], "failed", "{j}");
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
+        busy_id = Some(id);
     }
     let (c, b) = (client.clone(), base.clone());
     let (post, bodies) = measure(
@@ -219,6 +221,33 @@ async fn phase(name: &str, busy: bool, a: &Args) {
     .await;
     post.print();
     get.print();
+    if let Some(id) = busy_id {
+        // Show that the pool was busy all along.
+        let j: Value = client
+            .get(format!("{base}/v1/jobs/{id}"))
+            .send()
+            .await
+            .unwrap()
+            .json()
+            .await
+            .unwrap();
+        let metrics = client
+            .get(format!("{base}/metrics"))
+            .send()
+            .await
+            .unwrap()
+            .text()
+            .await
+            .unwrap();
+        let rate = metrics
+            .lines()
+            .find(|l| l.starts_with("floodsph_particle_steps_per_second "))
+            .unwrap_or_default();
+        eprintln!(
+            "busy job after the measurement: {} at {:.1} s of {} s, {} particles; {rate}",
+            j["status"], j["progress"]["simulated_s"], j["duration_s"], j["progress"]["particles"]
+        );
+    }
     server.shutdown().await.expect("shutdown");
 }
 

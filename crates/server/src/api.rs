@@ -183,14 +183,10 @@ async fn find_job(state: &AppState, id: &str) -> Result<Job, ApiError> {
         .ok_or_else(|| ApiError::job_not_found(id))
 }
 
-async fn submit(
-    State(state): State<AppState>,
-    body: Result<Bytes, BytesRejection>,
-) -> Result<Response, ApiError> {
-    let body = body?;
-    let text = std::str::from_utf8(&body)
+/// Validate a submission the way `floodsph run` does, except that files are refused.
+fn check_submission(body: &[u8], max_attempts: u32) -> Result<NewJob, ApiError> {
+    let text = std::str::from_utf8(body)
         .map_err(|e| ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", e.to_string()))?;
-    // The same validation as `floodsph run`, except that files are refused.
     let scenario = floodsph_scenario::parse(text)?;
     let prepared = floodsph_scenario::prepare(&scenario, FileAccess::Denied)?;
     let gauges = prepared
@@ -206,16 +202,29 @@ async fn submit(
             },
         })
         .collect();
-    let job = state
-        .store()
-        .insert_job(&NewJob {
-            name: scenario.name.clone(),
-            scenario: text.to_string(),
-            gauges,
-            duration_s: scenario.duration_s,
-            max_attempts: state.settings().max_attempts,
-        })
-        .await?;
+    Ok(NewJob {
+        name: scenario.name.clone(),
+        scenario: text.to_string(),
+        gauges,
+        duration_s: scenario.duration_s,
+        max_attempts,
+    })
+}
+
+async fn submit(
+    State(state): State<AppState>,
+    body: Result<Bytes, BytesRejection>,
+) -> Result<Response, ApiError> {
+    let body = body?;
+    // Parsing and preparing a DEM of many megabytes takes a while: keep it off the async
+    // threads so that other requests are not held up.
+    let max_attempts = state.settings().max_attempts;
+    let new_job = tokio::task::spawn_blocking(move || check_submission(&body, max_attempts))
+        .await
+        .map_err(|e| {
+            ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string())
+        })??;
+    let job = state.store().insert_job(&new_job).await?;
     state.publish(job.id);
     state.inner.work_available.notify_one();
     tracing::info!(job = %job.id, "job queued");
