@@ -160,3 +160,49 @@ async fn sigkill_mid_job_then_restart_completes_it_with_attempts_2_and_a_whole_s
     );
     assert_eq!(events.last().unwrap().event, "done");
 }
+
+#[tokio::test]
+async fn sigterm_gives_the_running_job_back_and_the_next_start_completes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("floodsph.db");
+    let port = free_port();
+    let base = format!("http://127.0.0.1:{port}");
+    let client = TestServer {
+        server: None,
+        base: base.clone(),
+        client: reqwest::Client::new(),
+        dir: tempfile::tempdir().unwrap(),
+    };
+    let mut serve = spawn_serve(&db, port);
+    wait_healthy(&client.client, &base).await;
+    let name = format!("{}50", floodsph_server::TEST_SLOW_PREFIX);
+    let id = client.submit(&dam_break_1d(&name, 2.0, 0.05)).await;
+    client.wait_samples(&id, 3).await;
+
+    let pid = serve.0.id().to_string();
+    let sent = Command::new("kill").args(["-TERM", &pid]).status().unwrap();
+    assert!(sent.success());
+    let exit = serve.0.wait().unwrap();
+    assert!(
+        exit.success(),
+        "floodsph serve exits cleanly on SIGTERM: {exit:?}"
+    );
+    drop(serve);
+
+    let _serve = spawn_serve(&db, port);
+    wait_healthy(&client.client, &base).await;
+    let job = client
+        .wait_status(&id, &["succeeded", "failed", "cancelled"])
+        .await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    // Given back, not lost: the stopped run is not counted.
+    assert_eq!(job["attempts"], 1, "{job}");
+    let events = client.events(&id, None, usize::MAX).await;
+    assert!(
+        events.iter().any(|e| e.event == "status"
+            && e.data["reason"]
+                .as_str()
+                .is_some_and(|r| r.contains("shut down"))),
+        "{events:?}"
+    );
+}
