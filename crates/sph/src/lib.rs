@@ -232,6 +232,11 @@ impl Simulation {
         Ok(())
     }
 
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
     /// Simulated time (s).
     pub fn time_s(&self) -> f64 {
         self.t
@@ -241,6 +246,7 @@ impl Simulation {
     pub fn snapshot(&self) -> Vec<ParticleState> {
         (0..self.n)
             .map(|i| ParticleState {
+                id: self.id[i],
                 x: self.x[i],
                 y: self.y[i],
                 vx: self.vx[i],
@@ -271,6 +277,8 @@ impl Simulation {
 /// One fluid particle, for inspection.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ParticleState {
+    /// Stable identity (the particle's index when it was created).
+    pub id: u32,
     pub x: f64,
     pub y: f64,
     pub vx: f64,

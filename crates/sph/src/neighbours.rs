@@ -2,8 +2,8 @@
 //! neighbour lists (CSR) that every pass of the step reuses.
 //!
 //! Each particle's own smoothing length is respected: the cell size comes from a typical
-//! support, and a particle whose support (or whose neighbours' supports) reach further searches a
-//! wider ring of cells. One large particle at a dry front therefore does not enlarge every
+//! support, and the few particles whose support is wider (see [`PointIndex`]) are found through
+//! a coarse grid of their own. One large particle at a dry front therefore does not enlarge every
 //! particle's search, which is what made a single global cell size of 2 h_max slow.
 
 use rayon::prelude::*;
@@ -21,10 +21,6 @@ pub struct CellGrid {
     pub cell_start: Vec<u32>,
     /// Point indices sorted by cell.
     pub points: Vec<u32>,
-    /// Rings of cells a search from this cell must cover so that every point whose support
-    /// reaches into it is found.
-    pub rings: Vec<u8>,
-    pub max_rings: usize,
 }
 
 impl CellGrid {
@@ -41,12 +37,13 @@ impl CellGrid {
         cy * self.nx + cx
     }
 
-    /// Build over points with positions (x, y) and search radii `radius` (= 2 H).
-    /// `cell_size` must be positive.
-    pub fn build(&mut self, x: &[f64], y: &[f64], radius: &[f64], cell_size: f64) {
-        let n = x.len();
+    /// Build over the points `which` (all when `None`) with cell size `cell_size` (> 0).
+    pub fn build(&mut self, x: &[f64], y: &[f64], which: Option<&[u32]>, cell_size: f64) {
+        let n = which.map_or(x.len(), |w| w.len());
+        let index = |k: usize| which.map_or(k, |w| w[k] as usize);
         let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for i in 0..n {
+        for k in 0..n {
+            let i = index(k);
             x0 = x0.min(x[i]);
             x1 = x1.max(x[i]);
             y0 = y0.min(y[i]);
@@ -56,7 +53,6 @@ impl CellGrid {
             (x0, y0, x1, y1) = (0.0, 0.0, 0.0, 0.0);
         }
         self.origin = [x0, y0];
-        self.cell_size = cell_size;
         // Cap the grid's size so a few far-flung points cannot blow up memory.
         let cap = 4 * n.max(1024);
         let mut size = cell_size;
@@ -72,7 +68,7 @@ impl CellGrid {
         let cells = self.nx * self.ny;
         self.cell_start.clear();
         self.cell_start.resize(cells + 1, 0);
-        let cell_ids: Vec<u32> = (0..n).map(|i| self.cell_of(x[i], y[i]) as u32).collect();
+        let cell_ids: Vec<u32> = (0..n).map(|k| self.cell_of(x[index(k)], y[index(k)]) as u32).collect();
         for &c in &cell_ids {
             self.cell_start[c as usize + 1] += 1;
         }
@@ -82,40 +78,18 @@ impl CellGrid {
         self.points.clear();
         self.points.resize(n, 0);
         let mut fill: Vec<u32> = self.cell_start[..cells].to_vec();
-        for (i, &c) in cell_ids.iter().enumerate() {
-            self.points[fill[c as usize] as usize] = i as u32;
+        for (k, &c) in cell_ids.iter().enumerate() {
+            self.points[fill[c as usize] as usize] = index(k) as u32;
             fill[c as usize] += 1;
-        }
-        // Rings: each cell needs at least one; a point whose radius spans k cells needs k rings
-        // from its own cell and forces k rings on every cell within k of it.
-        self.rings.clear();
-        self.rings.resize(cells, 1);
-        let mut cell_need = vec![1u8; cells];
-        for i in 0..n {
-            let k = ((radius[i] / self.cell_size).ceil() as usize).clamp(1, 255) as u8;
-            let c = cell_ids[i] as usize;
-            cell_need[c] = cell_need[c].max(k);
-        }
-        self.max_rings = 1;
-        for c in 0..cells {
-            let k = cell_need[c] as usize;
-            if k <= 1 {
-                continue;
-            }
-            self.max_rings = self.max_rings.max(k);
-            let (cx, cy) = (c % self.nx, c / self.nx);
-            for j in cy.saturating_sub(k)..=(cy + k).min(self.ny - 1) {
-                for i in cx.saturating_sub(k)..=(cx + k).min(self.nx - 1) {
-                    let r = &mut self.rings[j * self.nx + i];
-                    *r = (*r).max(k as u8);
-                }
-            }
         }
     }
 
     /// Every point in the cells within `rings` of the cell containing (x, y).
     #[inline]
     pub fn for_each_candidate(&self, x: f64, y: f64, rings: usize, mut f: impl FnMut(usize)) {
+        if self.points.is_empty() {
+            return;
+        }
         let (cx, cy) = self.cell_coords(x, y);
         for j in cy.saturating_sub(rings)..=(cy + rings).min(self.ny - 1) {
             let row = j * self.nx;
@@ -126,12 +100,44 @@ impl CellGrid {
             }
         }
     }
+}
 
-    /// Rings to search around (x, y) for a query of radius `radius`.
+/// Points on a hierarchy of grids: level k holds the points whose search radius is at most
+/// c·2^k (and more than c·2^(k-1)), on cells of that size, c being a typical radius. A query
+/// scans one ring of cells (more if its own radius is larger) on every level, so the few wide
+/// supports of thin water at fronts never widen every particle's search.
+#[derive(Debug, Default, Clone)]
+pub struct PointIndex {
+    levels: Vec<CellGrid>,
+    members: Vec<Vec<u32>>,
+}
+
+impl PointIndex {
+    /// `radius[i]` is point i's search radius (2 H); `cell_size` the typical one.
+    pub fn build(&mut self, x: &[f64], y: &[f64], radius: &[f64], cell_size: f64) {
+        for m in &mut self.members {
+            m.clear();
+        }
+        for (i, &r) in radius.iter().enumerate() {
+            let level = if r <= cell_size { 0 } else { ((r / cell_size).log2().ceil() as usize).min(30) };
+            if self.members.len() <= level {
+                self.members.resize(level + 1, Vec::new());
+            }
+            self.members[level].push(i as u32);
+        }
+        self.levels.resize(self.members.len(), CellGrid::default());
+        for (k, grid) in self.levels.iter_mut().enumerate() {
+            grid.build(x, y, Some(&self.members[k]), cell_size * (1u64 << k) as f64);
+        }
+    }
+
+    /// Every point j that may lie within max(r, radius_j) of (x, y) (and more).
     #[inline]
-    pub fn rings_for(&self, x: f64, y: f64, radius: f64) -> usize {
-        let own = (radius / self.cell_size).ceil() as usize;
-        own.max(self.rings[self.cell_of(x, y)] as usize)
+    pub fn for_each_candidate(&self, x: f64, y: f64, r: f64, mut f: impl FnMut(usize)) {
+        for grid in &self.levels {
+            let rings = ((r / grid.cell_size).ceil() as usize).max(1);
+            grid.for_each_candidate(x, y, rings, &mut f);
+        }
     }
 }
 
@@ -150,7 +156,7 @@ impl NeighbourLists {
 
     /// For each of the first `n` points, every point j (itself included) with
     /// |x_i - x_j| < max(radius_i, radius_j).
-    pub fn build(&mut self, grid: &CellGrid, x: &[f64], y: &[f64], radius: &[f64], n: usize) {
+    pub fn build(&mut self, index: &PointIndex, x: &[f64], y: &[f64], radius: &[f64], n: usize) {
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
@@ -160,8 +166,7 @@ impl NeighbourLists {
                 for i in range {
                     let before = list.len();
                     let (xi, yi, ri) = (x[i], y[i], radius[i]);
-                    let rings = grid.rings_for(xi, yi, ri);
-                    grid.for_each_candidate(xi, yi, rings, |j| {
+                    index.for_each_candidate(xi, yi, ri, |j| {
                         let (dx, dy) = (xi - x[j], yi - y[j]);
                         let r = ri.max(radius[j]);
                         if dx * dx + dy * dy < r * r {
@@ -205,10 +210,10 @@ mod tests {
                 radius.push(if (i + j) % 37 == 0 { 4.0 } else { 1.2 });
             }
         }
-        let mut grid = CellGrid::default();
-        grid.build(&x, &y, &radius, 1.2);
+        let mut index = PointIndex::default();
+        index.build(&x, &y, &radius, 1.2);
         let mut lists = NeighbourLists::default();
-        lists.build(&grid, &x, &y, &radius, x.len());
+        lists.build(&index, &x, &y, &radius, x.len());
         for i in 0..x.len() {
             let mut got: Vec<u32> = lists.of(i).to_vec();
             got.sort();

@@ -9,10 +9,8 @@ use rayon::prelude::*;
 /// velocity at a point. `None` where no particle's support covers the point (dry).
 pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64, f64)> {
     let kernel = sim.kernel();
-    let grid = &sim.cells;
-    let rings = grid.rings_for(x, y, 0.0);
     let (mut depth_mass, mut shepard, mut mom_x, mut mom_y) = (0.0, 0.0, 0.0, 0.0);
-    grid.for_each_candidate(x, y, rings, |j| {
+    sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = (x - sim.x[j]).hypot(y - sim.y[j]);
         if r < 2.0 * h {

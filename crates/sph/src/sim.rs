@@ -10,7 +10,7 @@
 
 use crate::bed::BedSurface;
 use crate::kernel::CubicSpline;
-use crate::neighbours::{CellGrid, NeighbourLists};
+use crate::neighbours::{CellGrid, NeighbourLists, PointIndex};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_scenario::{ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
@@ -64,6 +64,9 @@ pub struct Simulation {
     pub(crate) mass: Vec<f64>,
     pub(crate) density: Vec<f64>,
     pub(crate) smoothing_length: Vec<f64>,
+    /// h^D ρ of each fluid particle, constant in time: h = (constant / ρ)^(1/D), so h follows
+    /// the density from its initial value h0 = smoothing_ratio x spacing.
+    smoothing_constant: Vec<f64>,
     pressure: Vec<f64>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
@@ -83,7 +86,10 @@ pub struct Simulation {
     // Ghosts: source particle and mirror.
     pub(crate) ghost_source: Vec<u32>,
     ghost_mirror: Vec<Mirror>,
-    pub(crate) cells: CellGrid,
+    /// Sorting grid of the fluid particles.
+    sort_grid: CellGrid,
+    /// Index of every point (fluid and ghost) for the neighbour lists and the observers.
+    pub(crate) cells: PointIndex,
     lists: NeighbourLists,
     pub(crate) t: f64,
     pub(crate) steps: u64,
@@ -119,12 +125,8 @@ impl Simulation {
             uy: seed.vy.clone(),
             x: seed.x,
             y: seed.y,
-            smoothing_length: seed
-                .mass
-                .iter()
-                .zip(&seed.density)
-                .map(|(m, rho)| smoothing_length_of(&params, *m, *rho))
-                .collect(),
+            smoothing_length: vec![h0; n],
+            smoothing_constant: seed.density.iter().map(|rho| h0.powi(dim as i32) * rho).collect(),
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
@@ -139,13 +141,33 @@ impl Simulation {
             id: (0..n as u32).collect(),
             ghost_source: Vec::new(),
             ghost_mirror: Vec::new(),
-            cells: CellGrid::default(),
+            sort_grid: CellGrid::default(),
+            cells: PointIndex::default(),
             lists: NeighbourLists::default(),
             t: 0.0,
             steps: 0,
             wall_reflections: 0,
             params,
         };
+        // ρ0 is the kernel sum at h0 on the initial lattice.
+        sim.prepare_neighbours(0.0);
+        let rho0: Vec<f64> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                sim.lists
+                    .of(i)
+                    .iter()
+                    .map(|&j| {
+                        let j = j as usize;
+                        sim.mass[j] * sim.kernel.w((sim.x[i] - sim.x[j]).hypot(sim.y[i] - sim.y[j]), h0)
+                    })
+                    .sum()
+            })
+            .collect();
+        for i in 0..n {
+            sim.smoothing_constant[i] = h0.powi(dim as i32) * rho0[i];
+            sim.density[i] = rho0[i];
+        }
         sim.evaluate(0.0);
         sim
     }
@@ -266,7 +288,7 @@ impl Simulation {
         for i in 0..n {
             let rho = self.density[i];
             let predicted = (rho + dt * self.drho_dt[i]).clamp(0.5 * rho, 2.0 * rho);
-            let h = smoothing_length_of(p, self.mass[i], predicted).max(self.smoothing_length[i]);
+            let h = smoothing_length_of(p, self.smoothing_constant[i], predicted).max(self.smoothing_length[i]);
             self.search_radius[i] = 2.0 * (SEARCH_MARGIN * h).min(h_max);
             // Warm start for Newton–Raphson.
             self.density[i] = predicted;
@@ -274,8 +296,8 @@ impl Simulation {
         self.truncate_ghosts();
         let cell_size = typical(&self.search_radius[..n]);
         // Sort the fluid particles along the cells so neighbours are close in memory.
-        self.cells.build(&self.x[..n], &self.y[..n], &self.search_radius[..n], cell_size);
-        let order: Vec<u32> = self.cells.points.clone();
+        self.sort_grid.build(&self.x[..n], &self.y[..n], None, cell_size);
+        let order: Vec<u32> = self.sort_grid.points.clone();
         self.permute(&order);
         self.add_ghosts();
         self.cells.build(&self.x, &self.y, &self.search_radius, cell_size);
@@ -309,6 +331,7 @@ impl Simulation {
         apply(&mut self.mass, order);
         apply(&mut self.density, order);
         apply(&mut self.smoothing_length, order);
+        apply(&mut self.smoothing_constant, order);
         apply(&mut self.search_radius, order);
         apply(&mut self.ax, order);
         apply(&mut self.ay, order);
@@ -365,6 +388,7 @@ impl Simulation {
         let kernel = self.kernel;
         let dim = p.dim as f64;
         let (x, y, mass, lists, radius) = (&self.x, &self.y, &self.mass, &self.lists, &self.search_radius);
+        let constant = &self.smoothing_constant;
         let start = &self.density;
         let results: Vec<(f64, f64, f64)> = (0..n)
             .into_par_iter()
@@ -372,10 +396,10 @@ impl Simulation {
                 let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
                 let neighbours = lists.of(i);
                 let mut rho = start[i];
-                let mut h = smoothing_length_of(p, mass[i], rho).min(h_limit);
+                let mut h = smoothing_length_of(p, constant[i], rho).min(h_limit);
                 let (mut sum, mut alpha) = (rho, dim * rho);
                 for _ in 0..DENSITY_MAX_ITERATIONS {
-                    h = smoothing_length_of(p, mass[i], rho).min(h_limit);
+                    h = smoothing_length_of(p, constant[i], rho).min(h_limit);
                     (sum, alpha) = (0.0, 0.0);
                     for &j in neighbours {
                         let j = j as usize;
@@ -610,11 +634,11 @@ impl Simulation {
     }
 }
 
-/// h = ratio · (m / ρ)^(1/D), capped.
+/// h = (h^D ρ / ρ)^(1/D), capped.
 #[inline]
-fn smoothing_length_of(p: &Params, mass: f64, density: f64) -> f64 {
-    let area = mass / density;
-    let h = if p.dim == 1 { p.smoothing_ratio * area } else { p.smoothing_ratio * area.sqrt() };
+fn smoothing_length_of(p: &Params, constant: f64, density: f64) -> f64 {
+    let ratio = constant / density;
+    let h = if p.dim == 1 { ratio } else { ratio.sqrt() };
     h.min(p.max_smoothing_length)
 }
 
@@ -663,8 +687,35 @@ impl<'a> FrictionModel<'a> {
     }
 }
 
-#[allow(dead_code)]
-fn _assert_send() {
-    fn is_send<T: Send + Sync>() {}
-    is_send::<Simulation>();
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn friction_factor_slows_but_never_reverses() {
+        let manning = ManningField::Uniform(0.1);
+        let p = Params {
+            dim: 2,
+            density_per_depth: WATER_DENSITY,
+            channel_width_m: 1.0,
+            cfl: 0.4,
+            smoothing_ratio: 1.2,
+            min_friction_depth_m: 1e-4,
+            stabilization: Stabilization::LaxFriedrichsMuscl,
+            spacing_m: 0.1,
+            max_smoothing_length: 1.0,
+        };
+        let f = FrictionModel::new(&p, &manning);
+        for depth in [1e-6, 1e-3, 0.1, 10.0] {
+            for speed in [0.0, 1e-3, 1.0, 50.0] {
+                for dt in [1e-4, 1.0, 1e3] {
+                    let s = f.factor(0.0, 0.0, depth * WATER_DENSITY, speed, 0.0, dt);
+                    assert!(s > 0.0 && s <= 1.0, "factor {s}");
+                }
+            }
+        }
+        // Explicit friction would reverse this thin, fast sheet in one step; implicit brings it near rest.
+        let s = f.factor(0.0, 0.0, 1e-3 * WATER_DENSITY, 5.0, 0.0, 0.01);
+        assert!(s * 5.0 < 0.5 && s > 0.0);
+    }
 }
