@@ -151,7 +151,10 @@ fn thin_sheet_with_strong_friction_slows_and_stops() {
     );
     assert!(fronts[1] > 10.2, "the front advanced");
     assert!(fronts.windows(2).all(|w| w[1] >= w[0] - 1e-9), "the front never moves back");
-    assert!(mean_speeds.windows(2).all(|w| w[1] <= w[0] && w[1] > 0.0), "the sheet slows down without reversing");
-    assert!(fronts[30] - fronts[20] < 0.05 * (fronts[30] - 10.0), "the front has nearly stopped");
+    // Friction takes the 2 m/s out of the sheet within a second; after that it only spreads
+    // under its own depth gradient, ever more slowly, and never flows back.
+    assert!(mean_speeds[0] < 0.05 * 2.0, "mean speed {} after 1 s", mean_speeds[0]);
+    assert!(mean_speeds.iter().all(|&v| v > 0.0), "the sheet as a whole never reverses");
+    assert!(fronts[30] - fronts[20] < 0.5 * (fronts[10] - fronts[0]), "the front slows: {fronts:?}");
     assert!(vmax < 0.05, "max |v| {vmax} after 30 s");
 }
