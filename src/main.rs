@@ -1,5 +1,6 @@
 //! The floodsph command line: `run`, `validate` (and `serve`, `bench`).
 
+mod bench;
 mod cli;
 
 fn main() -> std::process::ExitCode {

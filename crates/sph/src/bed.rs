@@ -42,7 +42,12 @@ fn catmull_rom(t: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
         0.5 * (-9.0 * t2 + 8.0 * t + 1.0),
         0.5 * (3.0 * t2 - 2.0 * t),
     ];
-    let dd = [0.5 * (-6.0 * t + 4.0), 0.5 * (18.0 * t - 10.0), 0.5 * (-18.0 * t + 8.0), 0.5 * (6.0 * t - 2.0)];
+    let dd = [
+        0.5 * (-6.0 * t + 4.0),
+        0.5 * (18.0 * t - 10.0),
+        0.5 * (-18.0 * t + 8.0),
+        0.5 * (6.0 * t - 2.0),
+    ];
     (w, d, dd)
 }
 
@@ -54,7 +59,14 @@ impl BedSurface {
     /// The bed at (x, y); in 1D y is ignored.
     pub fn sample(&self, x: f64, y: f64) -> BedSample {
         match &self.bed {
-            Bed::Plane { xmin, ymin, z0, slope_x, slope_y, .. } => BedSample {
+            Bed::Plane {
+                xmin,
+                ymin,
+                z0,
+                slope_x,
+                slope_y,
+                ..
+            } => BedSample {
                 z: z0 + slope_x * (x - xmin) + slope_y * (y - ymin),
                 dz_dx: *slope_x,
                 dz_dy: *slope_y,
@@ -74,12 +86,19 @@ impl BedSurface {
 fn profile(xs: &[f64], zs: &[f64], x: f64) -> BedSample {
     let n = xs.len();
     if n == 1 {
-        return BedSample { z: zs[0], ..Default::default() };
+        return BedSample {
+            z: zs[0],
+            ..Default::default()
+        };
     }
     // Index of the segment containing x (clamped to the ends: constant slope beyond).
     let k = xs.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1;
     let slope = (zs[k + 1] - zs[k]) / (xs[k + 1] - xs[k]);
-    BedSample { z: zs[k] + slope * (x - xs[k]), dz_dx: slope, ..Default::default() }
+    BedSample {
+        z: zs[k] + slope * (x - xs[k]),
+        dz_dx: slope,
+        ..Default::default()
+    }
 }
 
 fn grid(g: &Grid, x: f64, y: f64) -> BedSample {
@@ -90,7 +109,11 @@ fn grid(g: &Grid, x: f64, y: f64) -> BedSample {
     let i = (u.floor() as usize).min(g.ncols.saturating_sub(2));
     let j = (v.floor() as usize).min(g.nrows.saturating_sub(2));
     let (tx, ty) = (u - i as f64, v - j as f64);
-    let centre = nearest_valid(g, (u.round() as usize).min(g.ncols - 1), (v.round() as usize).min(g.nrows - 1));
+    let centre = nearest_valid(
+        g,
+        (u.round() as usize).min(g.ncols - 1),
+        (v.round() as usize).min(g.nrows - 1),
+    );
     let node = |ii: isize, jj: isize| -> f64 {
         let c = ii.clamp(0, g.ncols as isize - 1) as usize;
         let r = jj.clamp(0, g.nrows as isize - 1) as usize;
@@ -108,18 +131,35 @@ fn grid(g: &Grid, x: f64, y: f64) -> BedSample {
         let (w, d, dd) = catmull_rom(t);
         let mut s = [0.0; 3];
         for k in 0..4 {
-            let z = if along_x { node(i as isize + k as isize - 1, 0) } else { node(0, j as isize + k as isize - 1) };
+            let z = if along_x {
+                node(i as isize + k as isize - 1, 0)
+            } else {
+                node(0, j as isize + k as isize - 1)
+            };
             s[0] += w[k] * z;
             s[1] += d[k] * z;
             s[2] += dd[k] * z;
         }
         if g.ncols == 1 && g.nrows == 1 {
-            return BedSample { z: centre, ..Default::default() };
+            return BedSample {
+                z: centre,
+                ..Default::default()
+            };
         }
         return if along_x {
-            BedSample { z: s[0], dz_dx: s[1] / cs, d2z_dx2: s[2] / (cs * cs), ..Default::default() }
+            BedSample {
+                z: s[0],
+                dz_dx: s[1] / cs,
+                d2z_dx2: s[2] / (cs * cs),
+                ..Default::default()
+            }
         } else {
-            BedSample { z: s[0], dz_dy: s[1] / cs, d2z_dy2: s[2] / (cs * cs), ..Default::default() }
+            BedSample {
+                z: s[0],
+                dz_dy: s[1] / cs,
+                d2z_dy2: s[2] / (cs * cs),
+                ..Default::default()
+            }
         };
     }
     let (wx, dx, ddx) = catmull_rom(tx);
@@ -186,12 +226,20 @@ mod tests {
                 values.push(f((col as f64 + 0.5) * cs, (row as f64 + 0.5) * cs));
             }
         }
-        Grid { x0: 0.0, y0: 0.0, cell_size: cs, ncols: n, nrows: n, values }
+        Grid {
+            x0: 0.0,
+            y0: 0.0,
+            cell_size: cs,
+            ncols: n,
+            nrows: n,
+            values,
+        }
     }
 
     #[test]
     fn bicubic_is_exact_for_quadratics() {
-        let f = |x: f64, y: f64| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x - 0.02 * x * y + 0.01 * y * y;
+        let f =
+            |x: f64, y: f64| 1.0 + 0.3 * x - 0.2 * y + 0.05 * x * x - 0.02 * x * y + 0.01 * y * y;
         let bed = BedSurface::new(&Bed::Grid(grid_of(f, 20, 0.5)));
         for (x, y) in [(3.1, 4.7), (5.0, 5.0), (2.26, 7.9)] {
             let s = bed.sample(x, y);
@@ -206,7 +254,10 @@ mod tests {
 
     #[test]
     fn profile_is_piecewise_linear() {
-        let bed = BedSurface::new(&Bed::Profile { x: vec![0.0, 1.0, 3.0], z: vec![0.0, 1.0, 0.0] });
+        let bed = BedSurface::new(&Bed::Profile {
+            x: vec![0.0, 1.0, 3.0],
+            z: vec![0.0, 1.0, 0.0],
+        });
         assert_eq!(bed.z(0.5, 0.0), 0.5);
         assert_eq!(bed.sample(2.0, 0.0).dz_dx, -0.5);
         assert_eq!(bed.z(2.0, 0.0), 0.5);

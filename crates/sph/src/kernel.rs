@@ -9,7 +9,11 @@ pub struct CubicSpline {
 
 impl CubicSpline {
     pub fn new(dim: u8) -> Self {
-        let sigma = if dim == 1 { 2.0 / 3.0 } else { 10.0 / (7.0 * std::f64::consts::PI) };
+        let sigma = if dim == 1 {
+            2.0 / 3.0
+        } else {
+            10.0 / (7.0 * std::f64::consts::PI)
+        };
         CubicSpline { dim, sigma }
     }
 
@@ -58,7 +62,10 @@ impl CubicSpline {
         let q = r / h;
         let n = self.norm(h);
         if q <= 1.0 {
-            (n * (1.0 - 1.5 * q * q + 0.75 * q * q * q), n / h * (-3.0 * q + 2.25 * q * q))
+            (
+                n * (1.0 - 1.5 * q * q + 0.75 * q * q * q),
+                n / h * (-3.0 * q + 2.25 * q * q),
+            )
         } else if q < 2.0 {
             let t = 2.0 - q;
             (n * 0.25 * t * t * t, n / h * (-0.75 * t * t))
@@ -80,7 +87,11 @@ mod tests {
         (0..n)
             .map(|i| {
                 let r = (i as f64 + 0.5) * dr;
-                let shell = if dim == 1 { 2.0 } else { 2.0 * std::f64::consts::PI * r };
+                let shell = if dim == 1 {
+                    2.0
+                } else {
+                    2.0 * std::f64::consts::PI * r
+                };
                 k.w(r, h) * shell * dr
             })
             .sum()

@@ -91,16 +91,21 @@ pub fn run(
     let mut gauges: Vec<GaugeSeries> = scenario
         .gauges
         .iter()
-        .map(|g| GaugeSeries { name: g.name.clone(), kind: observe::gauge_kind(g), samples: Vec::with_capacity(times.len()) })
+        .map(|g| GaugeSeries {
+            name: g.name.clone(),
+            kind: observe::gauge_kind(g),
+            samples: Vec::with_capacity(times.len()),
+        })
         .collect();
     let mut max_depth = observe::extent_grid(prepared, &sim);
-    let record = |sim: &Simulation, t: f64, observer: &mut dyn Observer, gauges: &mut Vec<GaugeSeries>| {
-        let samples = pool.install(|| observe::sample_gauges(sim, &scenario.gauges, t));
-        observer.on_output(t, &samples);
-        for (series, s) in gauges.iter_mut().zip(samples) {
-            series.samples.push(s);
-        }
-    };
+    let record =
+        |sim: &Simulation, t: f64, observer: &mut dyn Observer, gauges: &mut Vec<GaugeSeries>| {
+            let samples = pool.install(|| observe::sample_gauges(sim, &scenario.gauges, t));
+            observer.on_output(t, &samples);
+            for (series, s) in gauges.iter_mut().zip(samples) {
+                series.samples.push(s);
+            }
+        };
     pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
     record(&sim, 0.0, observer, &mut gauges);
     let initial_volume = sim.volume_m3();
@@ -112,7 +117,10 @@ pub fn run(
         while sim.t < target {
             let mut dt = pool.install(|| sim.stable_dt());
             if !(dt.is_finite() && dt > 0.0) || dt < 1e-9 * first_dt {
-                return Err(SolverError::Diverged { t_s: sim.t, reason: format!("time step collapsed to {dt:e} s") });
+                return Err(SolverError::Diverged {
+                    t_s: sim.t,
+                    reason: format!("time step collapsed to {dt:e} s"),
+                });
             }
             // Land exactly on the output time, without leaving a sliver of a step before it.
             let remaining = target - sim.t;
@@ -132,7 +140,10 @@ pub fn run(
             particle_steps += sim.particles() as u64;
             pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
             if sim.steps % 64 == 0 && sim.has_invalid_state() {
-                return Err(SolverError::Diverged { t_s: sim.t, reason: "a particle's state is not finite".into() });
+                return Err(SolverError::Diverged {
+                    t_s: sim.t,
+                    reason: "a particle's state is not finite".into(),
+                });
             }
             if last_progress.elapsed().as_secs_f64() > 0.2 {
                 last_progress = Instant::now();
@@ -153,7 +164,10 @@ pub fn run(
             break;
         }
         if sim.has_invalid_state() {
-            return Err(SolverError::Diverged { t_s: sim.t, reason: "a particle's state is not finite".into() });
+            return Err(SolverError::Diverged {
+                t_s: sim.t,
+                reason: "a particle's state is not finite".into(),
+            });
         }
         record(&sim, target, observer, &mut gauges);
     }
@@ -171,7 +185,11 @@ pub fn run(
         threads: pool.current_num_threads(),
         volume: VolumeBalance::new(initial_volume, 0.0, 0.0, sim.volume_m3()),
     };
-    Ok(RunOutput { summary, gauges, max_depth })
+    Ok(RunOutput {
+        summary,
+        gauges,
+        max_depth,
+    })
 }
 
 /// t = 0, interval, 2 x interval, ..., and the duration itself.
@@ -192,19 +210,30 @@ pub fn output_times(duration_s: f64, interval_s: f64) -> Vec<f64> {
 
 impl Simulation {
     /// Set up the particles of a scenario (refusing what this version cannot simulate yet).
-    pub fn from_scenario(prepared: &Prepared, pool: &rayon::ThreadPool) -> Result<Simulation, SolverError> {
+    pub fn from_scenario(
+        prepared: &Prepared,
+        pool: &rayon::ThreadPool,
+    ) -> Result<Simulation, SolverError> {
         let scenario = &prepared.scenario;
         if !scenario.boundaries.is_empty() {
-            return Err(SolverError::Unsupported { path: "boundaries[0]".into(), what: "open boundaries".into() });
+            return Err(SolverError::Unsupported {
+                path: "boundaries[0]".into(),
+                what: "open boundaries".into(),
+            });
         }
         if let Some(k) = scenario.gauges.iter().position(|g| g.segment.is_some()) {
-            return Err(SolverError::Unsupported { path: format!("gauges[{k}]"), what: "line gauges".into() });
+            return Err(SolverError::Unsupported {
+                path: format!("gauges[{k}]"),
+                what: "line gauges".into(),
+            });
         }
         let spacing = setup::choose_spacing(prepared)?;
         let params = setup::params(prepared, spacing);
         let seed = setup::seed(prepared, &params);
         if seed.x.is_empty() {
-            return Err(SolverError::Setup("the initial water covers no part of the domain".into()));
+            return Err(SolverError::Setup(
+                "the initial water covers no part of the domain".into(),
+            ));
         }
         Ok(pool.install(|| Simulation::new(prepared, params, seed)))
     }
@@ -214,7 +243,10 @@ impl Simulation {
         while self.t < t_s {
             let dt = pool.install(|| self.stable_dt());
             if !(dt.is_finite() && dt > 0.0) {
-                return Err(SolverError::Diverged { t_s: self.t, reason: format!("time step {dt:e} s") });
+                return Err(SolverError::Diverged {
+                    t_s: self.t,
+                    reason: format!("time step {dt:e} s"),
+                });
             }
             let remaining = t_s - self.t;
             if dt >= remaining {
@@ -222,11 +254,18 @@ impl Simulation {
                 self.t = t_s;
             } else {
                 // Never leave a sliver of a step before the target.
-                let dt = if dt > 0.5 * remaining { 0.5 * remaining } else { dt };
+                let dt = if dt > 0.5 * remaining {
+                    0.5 * remaining
+                } else {
+                    dt
+                };
                 pool.install(|| self.step(dt));
             }
             if self.has_invalid_state() {
-                return Err(SolverError::Diverged { t_s: self.t, reason: "state not finite".into() });
+                return Err(SolverError::Diverged {
+                    t_s: self.t,
+                    reason: "state not finite".into(),
+                });
             }
         }
         Ok(())

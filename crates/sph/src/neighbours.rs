@@ -26,8 +26,10 @@ pub struct CellGrid {
 impl CellGrid {
     #[inline]
     pub fn cell_coords(&self, x: f64, y: f64) -> (usize, usize) {
-        let cx = (((x - self.origin[0]) / self.cell_size) as isize).clamp(0, self.nx as isize - 1) as usize;
-        let cy = (((y - self.origin[1]) / self.cell_size) as isize).clamp(0, self.ny as isize - 1) as usize;
+        let cx = (((x - self.origin[0]) / self.cell_size) as isize).clamp(0, self.nx as isize - 1)
+            as usize;
+        let cy = (((y - self.origin[1]) / self.cell_size) as isize).clamp(0, self.ny as isize - 1)
+            as usize;
         (cx, cy)
     }
 
@@ -41,7 +43,12 @@ impl CellGrid {
     pub fn build(&mut self, x: &[f64], y: &[f64], which: Option<&[u32]>, cell_size: f64) {
         let n = which.map_or(x.len(), |w| w.len());
         let index = |k: usize| which.map_or(k, |w| w[k] as usize);
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut y0, mut x1, mut y1) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
         for k in 0..n {
             let i = index(k);
             x0 = x0.min(x[i]);
@@ -68,7 +75,9 @@ impl CellGrid {
         let cells = self.nx * self.ny;
         self.cell_start.clear();
         self.cell_start.resize(cells + 1, 0);
-        let cell_ids: Vec<u32> = (0..n).map(|k| self.cell_of(x[index(k)], y[index(k)]) as u32).collect();
+        let cell_ids: Vec<u32> = (0..n)
+            .map(|k| self.cell_of(x[index(k)], y[index(k)]) as u32)
+            .collect();
         for &c in &cell_ids {
             self.cell_start[c as usize + 1] += 1;
         }
@@ -119,7 +128,11 @@ impl PointIndex {
             m.clear();
         }
         for (i, &r) in radius.iter().enumerate() {
-            let level = if r <= cell_size { 0 } else { ((r / cell_size).log2().ceil() as usize).min(30) };
+            let level = if r <= cell_size {
+                0
+            } else {
+                ((r / cell_size).log2().ceil() as usize).min(30)
+            };
             if self.members.len() <= level {
                 self.members.resize(level + 1, Vec::new());
             }

@@ -12,7 +12,7 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
     let (mut depth_mass, mut shepard, mut mom_x, mut mom_y) = (0.0, 0.0, 0.0, 0.0);
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
-        let r = (x - sim.x[j]).hypot(y - sim.y[j]);
+        let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
         if r < 2.0 * h {
             let w = kernel.w(r, h);
             let volume = sim.mass[j] / sim.density[j];
@@ -23,7 +23,13 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
             mom_y += volume * w * vy;
         }
     });
-    (shepard > 0.0).then(|| (depth_mass / sim.params.density_per_depth, mom_x / shepard, mom_y / shepard))
+    (shepard > 0.0).then(|| {
+        (
+            depth_mass / sim.params.density_per_depth,
+            mom_x / shepard,
+            mom_y / shepard,
+        )
+    })
 }
 
 /// One sample per gauge, in the scenario's order.
@@ -32,7 +38,10 @@ pub(crate) fn sample_gauges(sim: &Simulation, gauges: &[Gauge], t: f64) -> Vec<G
     gauges
         .iter()
         .map(|g| {
-            let (x, y) = (g.x.unwrap_or(0.0), if one_d { 0.0 } else { g.y.unwrap_or(0.0) });
+            let (x, y) = (
+                g.x.unwrap_or(0.0),
+                if one_d { 0.0 } else { g.y.unwrap_or(0.0) },
+            );
             match interpolate(sim, x, y) {
                 Some((depth, vx, vy)) if depth > 0.0 => GaugeSample {
                     t,
@@ -40,9 +49,16 @@ pub(crate) fn sample_gauges(sim: &Simulation, gauges: &[Gauge], t: f64) -> Vec<G
                     level: Some(depth + sim.bed.z(x, y)),
                     vx: Some(vx),
                     vy: if one_d { None } else { Some(vy) },
-                    discharge: one_d.then(|| sim.params.channel_width_m * depth * vx),
+                    discharge: one_d.then_some(sim.params.channel_width_m * depth * vx),
                 },
-                _ => GaugeSample { t, depth: Some(0.0), level: None, vx: None, vy: None, discharge: None },
+                _ => GaugeSample {
+                    t,
+                    depth: Some(0.0),
+                    level: None,
+                    vx: None,
+                    vy: None,
+                    discharge: None,
+                },
             }
         })
         .collect()
@@ -63,7 +79,14 @@ pub(crate) fn extent_grid(prepared: &Prepared, sim: &Simulation) -> Grid {
     let dim = prepared.scenario.dimensions;
     let requested = prepared.scenario.output.extent_cell_size_m;
     if let (Bed::Grid(g), None, 2) = (&prepared.bed, requested, dim) {
-        return Grid { values: g.values.iter().map(|z| if z.is_nan() { f64::NAN } else { 0.0 }).collect(), ..g.clone() };
+        return Grid {
+            values: g
+                .values
+                .iter()
+                .map(|z| if z.is_nan() { f64::NAN } else { 0.0 })
+                .collect(),
+            ..g.clone()
+        };
     }
     let default = match &prepared.bed {
         Bed::Grid(g) => g.cell_size,
@@ -72,12 +95,30 @@ pub(crate) fn extent_grid(prepared: &Prepared, sim: &Simulation) -> Grid {
     let cs = requested.unwrap_or(default);
     let [xmin, ymin, xmax, ymax] = sim.domain.bounds();
     let ncols = (((xmax - xmin) / cs).ceil() as usize).max(1);
-    let nrows = if dim == 1 { 1 } else { (((ymax - ymin) / cs).ceil() as usize).max(1) };
-    let mut grid = Grid { x0: xmin, y0: ymin, cell_size: cs, ncols, nrows, values: vec![0.0; ncols * nrows] };
+    let nrows = if dim == 1 {
+        1
+    } else {
+        (((ymax - ymin) / cs).ceil() as usize).max(1)
+    };
+    let mut grid = Grid {
+        x0: xmin,
+        y0: ymin,
+        cell_size: cs,
+        ncols,
+        nrows,
+        values: vec![0.0; ncols * nrows],
+    };
     for row in 0..nrows {
         for col in 0..ncols {
-            let (x, y) = (xmin + (col as f64 + 0.5) * cs, ymin + (row as f64 + 0.5) * cs);
-            let inside = if dim == 1 { sim.domain.contains(x, 0.0) } else { sim.domain.contains(x, y) };
+            let (x, y) = (
+                xmin + (col as f64 + 0.5) * cs,
+                ymin + (row as f64 + 0.5) * cs,
+            );
+            let inside = if dim == 1 {
+                sim.domain.contains(x, 0.0)
+            } else {
+                sim.domain.contains(x, y)
+            };
             if !inside {
                 grid.values[(nrows - 1 - row) * ncols + col] = f64::NAN;
             }
@@ -94,8 +135,15 @@ pub(crate) fn update_max_depth(sim: &Simulation, grid: &mut Grid) {
         return;
     }
     let one_d = sim.params.dim == 1;
-    let reach = (0..n).map(|i| 2.0 * sim.smoothing_length[i]).fold(0.0, f64::max);
-    let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    let reach = (0..n)
+        .map(|i| 2.0 * sim.smoothing_length[i])
+        .fold(0.0, f64::max);
+    let (mut x0, mut y0, mut x1, mut y1) = (
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    );
     for i in 0..n {
         x0 = x0.min(sim.x[i]);
         x1 = x1.max(sim.x[i]);
@@ -109,25 +157,36 @@ pub(crate) fn update_max_depth(sim: &Simulation, grid: &mut Grid) {
         lo..hi
     };
     let cols = col_range(x0 - grid.x0, x1 - grid.x0, grid.ncols);
-    let rows = if one_d { 0..1 } else { col_range(y0 - grid.y0, y1 - grid.y0, grid.nrows) };
+    let rows = if one_d {
+        0..1
+    } else {
+        col_range(y0 - grid.y0, y1 - grid.y0, grid.nrows)
+    };
     let (ncols, nrows, gx0, gy0) = (grid.ncols, grid.nrows, grid.x0, grid.y0);
-    grid.values.par_chunks_mut(ncols).enumerate().for_each(|(k, line)| {
-        let row = nrows - 1 - k;
-        if !rows.contains(&row) {
-            return;
-        }
-        let y = if one_d { 0.0 } else { gy0 + (row as f64 + 0.5) * cs };
-        for col in cols.clone() {
-            let cell = &mut line[col];
-            if cell.is_nan() {
-                continue;
+    grid.values
+        .par_chunks_mut(ncols)
+        .enumerate()
+        .for_each(|(k, line)| {
+            let row = nrows - 1 - k;
+            if !rows.contains(&row) {
+                return;
             }
-            let x = gx0 + (col as f64 + 0.5) * cs;
-            if let Some((depth, _, _)) = interpolate(sim, x, y) {
-                if depth > *cell {
-                    *cell = depth;
+            let y = if one_d {
+                0.0
+            } else {
+                gy0 + (row as f64 + 0.5) * cs
+            };
+            for col in cols.clone() {
+                let cell = &mut line[col];
+                if cell.is_nan() {
+                    continue;
+                }
+                let x = gx0 + (col as f64 + 0.5) * cs;
+                if let Some((depth, _, _)) = interpolate(sim, x, y) {
+                    if depth > *cell {
+                        *cell = depth;
+                    }
                 }
             }
-        }
-    });
+        });
 }

@@ -29,23 +29,45 @@ impl Lattice {
         let nx = (((xmax - xmin) / spacing).round() as usize).max(1);
         let dx = (xmax - xmin) / nx as f64;
         if dim == 1 {
-            return Lattice { dx, dy: 1.0, x0: xmin, y0: 0.0, nx, ny: 1 };
+            return Lattice {
+                dx,
+                dy: 1.0,
+                x0: xmin,
+                y0: 0.0,
+                nx,
+                ny: 1,
+            };
         }
         let ny = (((ymax - ymin) / spacing).round() as usize).max(1);
         let dy = (ymax - ymin) / ny as f64;
-        Lattice { dx, dy, x0: xmin, y0: ymin, nx, ny }
+        Lattice {
+            dx,
+            dy,
+            x0: xmin,
+            y0: ymin,
+            nx,
+            ny,
+        }
     }
 
     fn point(&self, i: usize, j: usize, dim: u8) -> (f64, f64) {
         let x = self.x0 + (i as f64 + 0.5) * self.dx;
-        let y = if dim == 1 { 0.0 } else { self.y0 + (j as f64 + 0.5) * self.dy };
+        let y = if dim == 1 {
+            0.0
+        } else {
+            self.y0 + (j as f64 + 0.5) * self.dy
+        };
         (x, y)
     }
 }
 
 fn inside_region(region: &WaterRegion, x: f64, y: f64, dim: u8) -> bool {
     if let Some(b) = &region.bbox {
-        return if dim == 1 { x >= b[0] && x <= b[1] } else { x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3] };
+        return if dim == 1 {
+            x >= b[0] && x <= b[1]
+        } else {
+            x >= b[0] && x <= b[2] && y >= b[1] && y <= b[3]
+        };
     }
     if let Some(poly) = &region.polygon {
         // Even–odd rule.
@@ -77,7 +99,13 @@ fn initial_water(regions: &[WaterRegion], bed_z: f64, x: f64, y: f64, dim: u8) -
             _ => continue,
         };
         let v = r.velocity.as_deref().unwrap_or(&[]);
-        state = (depth, [v.first().copied().unwrap_or(0.0), v.get(1).copied().unwrap_or(0.0)]);
+        state = (
+            depth,
+            [
+                v.first().copied().unwrap_or(0.0),
+                v.get(1).copied().unwrap_or(0.0),
+            ],
+        );
     }
     state
 }
@@ -93,19 +121,27 @@ pub(crate) fn choose_spacing(prepared: &Prepared) -> Result<f64, SolverError> {
     let [xmin, ymin, xmax, ymax] = domain.bounds();
     let bed = BedSurface::new(&prepared.bed);
     // Measure the wet area on a fine probe lattice.
-    let probe = if dim == 1 { (xmax - xmin) / 4000.0 } else { ((xmax - xmin) * (ymax - ymin)).sqrt() / 400.0 };
+    let probe = if dim == 1 {
+        (xmax - xmin) / 4000.0
+    } else {
+        ((xmax - xmin) * (ymax - ymin)).sqrt() / 400.0
+    };
     let lattice = Lattice::new(&domain, dim, probe);
     let mut wet = 0usize;
     for j in 0..lattice.ny {
         for i in 0..lattice.nx {
             let (x, y) = lattice.point(i, j, dim);
-            if domain.contains(x, y) && initial_water(&prepared.scenario.initial_water, bed.z(x, y), x, y, dim).0 > 0.0 {
+            if domain.contains(x, y)
+                && initial_water(&prepared.scenario.initial_water, bed.z(x, y), x, y, dim).0 > 0.0
+            {
                 wet += 1;
             }
         }
     }
     if wet == 0 {
-        return Err(SolverError::Setup("the scenario has no initial water and no inflow: nothing to simulate".into()));
+        return Err(SolverError::Setup(
+            "the scenario has no initial water and no inflow: nothing to simulate".into(),
+        ));
     }
     let cell = lattice.dx * lattice.dy;
     let spacing = if dim == 1 {
@@ -126,7 +162,11 @@ pub(crate) fn params(prepared: &Prepared, spacing: f64) -> Params {
     let width = prepared.channel_width_m;
     Params {
         dim,
-        density_per_depth: if dim == 1 { WATER_DENSITY * width } else { WATER_DENSITY },
+        density_per_depth: if dim == 1 {
+            WATER_DENSITY * width
+        } else {
+            WATER_DENSITY
+        },
         channel_width_m: width,
         cfl: s.numerics.cfl(),
         smoothing_ratio: s.numerics.smoothing_ratio(),
@@ -152,7 +192,11 @@ pub(crate) fn seed(prepared: &Prepared, params: &Params) -> Seed {
         mass: Vec::new(),
         density: Vec::new(),
     };
-    let cell = if dim == 1 { lattice.dx } else { lattice.dx * lattice.dy };
+    let cell = if dim == 1 {
+        lattice.dx
+    } else {
+        lattice.dx * lattice.dy
+    };
     for j in 0..lattice.ny {
         for i in 0..lattice.nx {
             let (x, y) = lattice.point(i, j, dim);

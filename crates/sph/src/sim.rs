@@ -23,7 +23,7 @@ pub(crate) const MAX_SMOOTHING_GROWTH: f64 = 25.0;
 /// Neighbour lists cover this multiple of the predicted smoothing length.
 const SEARCH_MARGIN: f64 = 1.2;
 /// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap.
-const DENSITY_TOLERANCE: f64 = 1e-10;
+const DENSITY_TOLERANCE: f64 = 1e-8;
 const DENSITY_MAX_ITERATIONS: usize = 30;
 /// The grad-h factor Ω is kept in this range: near-isolated particles have no meaningful one.
 const OMEGA_RANGE: (f64, f64) = (0.5, 2.0);
@@ -126,7 +126,11 @@ impl Simulation {
             x: seed.x,
             y: seed.y,
             smoothing_length: vec![h0; n],
-            smoothing_constant: seed.density.iter().map(|rho| h0.powi(dim as i32) * rho).collect(),
+            smoothing_constant: seed
+                .density
+                .iter()
+                .map(|rho| h0.powi(dim as i32) * rho)
+                .collect(),
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
@@ -159,14 +163,17 @@ impl Simulation {
                     .iter()
                     .map(|&j| {
                         let j = j as usize;
-                        sim.mass[j] * sim.kernel.w((sim.x[i] - sim.x[j]).hypot(sim.y[i] - sim.y[j]), h0)
+                        sim.mass[j]
+                            * sim
+                                .kernel
+                                .w(norm(sim.x[i] - sim.x[j], sim.y[i] - sim.y[j]), h0)
                     })
                     .sum()
             })
             .collect();
-        for i in 0..n {
-            sim.smoothing_constant[i] = h0.powi(dim as i32) * rho0[i];
-            sim.density[i] = rho0[i];
+        for (i, rho) in rho0.into_iter().enumerate() {
+            sim.smoothing_constant[i] = h0.powi(dim as i32) * rho;
+            sim.density[i] = rho;
         }
         sim.evaluate(0.0);
         sim
@@ -195,7 +202,7 @@ impl Simulation {
             .into_par_iter()
             .map(|i| {
                 let c = (g * self.density[i] / dpd).sqrt();
-                let speed = self.vx[i].hypot(self.vy[i]);
+                let speed = norm(self.vx[i], self.vy[i]);
                 self.smoothing_length[i] / (c + speed)
             })
             .reduce(|| f64::INFINITY, f64::min);
@@ -220,12 +227,15 @@ impl Simulation {
         let (ax, ay) = (&self.ax, &self.ay);
         let (x, y, density) = (&self.x, &self.y, &self.density);
         let friction = FrictionModel::new(&self.params, &self.manning);
-        (&mut self.vx[..], &mut self.vy[..]).into_par_iter().enumerate().for_each(|(i, (vx, vy))| {
-            let (ux, uy) = (*vx + dt * ax[i], *vy + dt * ay[i]);
-            let s = friction.factor(x[i], y[i], density[i], ux, uy, dt);
-            *vx = ux * s;
-            *vy = uy * s;
-        });
+        (&mut self.vx[..], &mut self.vy[..])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (vx, vy))| {
+                let (ux, uy) = (*vx + dt * ax[i], *vy + dt * ay[i]);
+                let s = friction.factor(x[i], y[i], density[i], ux, uy, dt);
+                *vx = ux * s;
+                *vy = uy * s;
+            });
     }
 
     fn predict_velocity(&mut self, dt: f64) {
@@ -235,12 +245,15 @@ impl Simulation {
         let friction = FrictionModel::new(&self.params, &self.manning);
         let (vx, vy, ax, ay) = (&self.vx, &self.vy, &self.ax, &self.ay);
         let (x, y, density) = (&self.x, &self.y, &self.density);
-        (&mut self.ux[..], &mut self.uy[..]).into_par_iter().enumerate().for_each(|(i, (ux, uy))| {
-            let (px, py) = (vx[i] + dt * ax[i], vy[i] + dt * ay[i]);
-            let s = friction.factor(x[i], y[i], density[i], px, py, dt);
-            *ux = px * s;
-            *uy = py * s;
-        });
+        (&mut self.ux[..], &mut self.uy[..])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (ux, uy))| {
+                let (px, py) = (vx[i] + dt * ax[i], vy[i] + dt * ay[i]);
+                let s = friction.factor(x[i], y[i], density[i], px, py, dt);
+                *ux = px * s;
+                *uy = py * s;
+            });
     }
 
     /// x ← x + v Δt, reflected at walls.
@@ -250,7 +263,12 @@ impl Simulation {
         self.y.truncate(n);
         let walls = &self.walls;
         let domain = &self.domain;
-        let reflected: u64 = (&mut self.x[..], &mut self.y[..], &mut self.vx[..], &mut self.vy[..])
+        let reflected: u64 = (
+            &mut self.x[..],
+            &mut self.y[..],
+            &mut self.vx[..],
+            &mut self.vy[..],
+        )
             .into_par_iter()
             .map(|(x, y, vx, vy)| {
                 let (x1, y1) = (*x + dt * *vx, *y + dt * *vy);
@@ -288,7 +306,8 @@ impl Simulation {
         for i in 0..n {
             let rho = self.density[i];
             let predicted = (rho + dt * self.drho_dt[i]).clamp(0.5 * rho, 2.0 * rho);
-            let h = smoothing_length_of(p, self.smoothing_constant[i], predicted).max(self.smoothing_length[i]);
+            let h = smoothing_length_of(p, self.smoothing_constant[i], predicted)
+                .max(self.smoothing_length[i]);
             self.search_radius[i] = 2.0 * (SEARCH_MARGIN * h).min(h_max);
             // Warm start for Newton–Raphson.
             self.density[i] = predicted;
@@ -296,20 +315,35 @@ impl Simulation {
         self.truncate_ghosts();
         let cell_size = typical(&self.search_radius[..n]);
         // Sort the fluid particles along the cells so neighbours are close in memory.
-        self.sort_grid.build(&self.x[..n], &self.y[..n], None, cell_size);
+        self.sort_grid
+            .build(&self.x[..n], &self.y[..n], None, cell_size);
         let order: Vec<u32> = self.sort_grid.points.clone();
         self.permute(&order);
         self.add_ghosts();
-        self.cells.build(&self.x, &self.y, &self.search_radius, cell_size);
-        self.lists.build(&self.cells, &self.x, &self.y, &self.search_radius, n);
+        self.cells
+            .build(&self.x, &self.y, &self.search_radius, cell_size);
+        self.lists
+            .build(&self.cells, &self.x, &self.y, &self.search_radius, n);
     }
 
     fn truncate_ghosts(&mut self) {
         let n = self.n;
-        for v in [&mut self.x, &mut self.y, &mut self.ux, &mut self.uy, &mut self.mass, &mut self.density] {
+        for v in [
+            &mut self.x,
+            &mut self.y,
+            &mut self.ux,
+            &mut self.uy,
+            &mut self.mass,
+            &mut self.density,
+        ] {
             v.truncate(n);
         }
-        for v in [&mut self.smoothing_length, &mut self.pressure, &mut self.search_radius, &mut self.bed_z] {
+        for v in [
+            &mut self.smoothing_length,
+            &mut self.pressure,
+            &mut self.search_radius,
+            &mut self.bed_z,
+        ] {
             v.truncate(n);
         }
         self.velocity_gradient.truncate(n);
@@ -342,7 +376,10 @@ impl Simulation {
         let bed = &self.bed;
         let (x, y) = (&self.x, &self.y);
         self.bed_z.resize(self.n, 0.0);
-        self.bed_z.par_iter_mut().enumerate().for_each(|(i, z)| *z = bed.z(x[i], y[i]));
+        self.bed_z
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, z)| *z = bed.z(x[i], y[i]));
     }
 
     /// Mirror every particle near a wall. A ghost of j is needed by a particle i within
@@ -355,7 +392,10 @@ impl Simulation {
         let ghosts: Vec<(u32, Mirror)> = (0..n)
             .into_par_iter()
             .flat_map_iter(|i| {
-                let mut mirrors = [Mirror { m: [0.0; 4], t: [0.0; 2] }; MAX_GHOSTS_PER_PARTICLE];
+                let mut mirrors = [Mirror {
+                    m: [0.0; 4],
+                    t: [0.0; 2],
+                }; MAX_GHOSTS_PER_PARTICLE];
                 let k = walls.ghosts(x[i], y[i], reach, &mut mirrors);
                 (0..k).map(move |g| (i as u32, mirrors[g]))
             })
@@ -387,7 +427,13 @@ impl Simulation {
         let p = &self.params;
         let kernel = self.kernel;
         let dim = p.dim as f64;
-        let (x, y, mass, lists, radius) = (&self.x, &self.y, &self.mass, &self.lists, &self.search_radius);
+        let (x, y, mass, lists, radius) = (
+            &self.x,
+            &self.y,
+            &self.mass,
+            &self.lists,
+            &self.search_radius,
+        );
         let constant = &self.smoothing_constant;
         let start = &self.density;
         let results: Vec<(f64, f64, f64)> = (0..n)
@@ -403,7 +449,7 @@ impl Simulation {
                     (sum, alpha) = (0.0, 0.0);
                     for &j in neighbours {
                         let j = j as usize;
-                        let r = (x[i] - x[j]).hypot(y[i] - y[j]);
+                        let r = norm(x[i] - x[j], y[i] - y[j]);
                         if r < 2.0 * h {
                             let (w, dw) = kernel.w_and_dw(r, h);
                             sum += mass[j] * w;
@@ -415,11 +461,19 @@ impl Simulation {
                         break;
                     }
                     let denominator = dim * residual + alpha;
-                    let next = if denominator > 0.0 { rho * (1.0 - dim * residual / denominator) } else { sum };
+                    let next = if denominator > 0.0 {
+                        rho * (1.0 - dim * residual / denominator)
+                    } else {
+                        sum
+                    };
                     rho = next.clamp(0.5 * rho, 2.0 * rho);
                 }
                 // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at its limit.
-                let omega = if h >= h_limit { 1.0 } else { (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1) };
+                let omega = if h >= h_limit {
+                    1.0
+                } else {
+                    (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
+                };
                 (sum, h, omega)
             })
             .collect();
@@ -448,54 +502,68 @@ impl Simulation {
         let n = self.n;
         let kernel = self.kernel;
         let one_d = self.params.dim == 1;
-        let (x, y, ux, uy, mass, density, h, lists) =
-            (&self.x, &self.y, &self.ux, &self.uy, &self.mass, &self.density, &self.smoothing_length, &self.lists);
-        self.velocity_gradient[..n].par_iter_mut().enumerate().for_each(|(i, grad)| {
-            let hi = h[i];
-            let mut b = [0.0; 4];
-            let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
-            for &j in lists.of(i) {
-                let j = j as usize;
-                let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
-                let r = dx.hypot(dy);
-                if r == 0.0 || r >= 2.0 * hi {
-                    continue;
+        let (x, y, ux, uy, mass, density, h, lists) = (
+            &self.x,
+            &self.y,
+            &self.ux,
+            &self.uy,
+            &self.mass,
+            &self.density,
+            &self.smoothing_length,
+            &self.lists,
+        );
+        self.velocity_gradient[..n]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, grad)| {
+                let hi = h[i];
+                let mut b = [0.0; 4];
+                let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
+                for &j in lists.of(i) {
+                    let j = j as usize;
+                    let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
+                    let r = norm(dx, dy);
+                    if r == 0.0 || r >= 2.0 * hi {
+                        continue;
+                    }
+                    let f = kernel.dw_dr(r, hi) / r;
+                    let (wx, wy) = (f * dx, f * dy);
+                    let v = mass[j] / density[j];
+                    b[0] -= v * wx * dx;
+                    b[1] -= v * wx * dy;
+                    b[2] -= v * wy * dx;
+                    b[3] -= v * wy * dy;
+                    let (du, dv) = (ux[j] - ux[i], uy[j] - uy[i]);
+                    gu[0] += v * du * wx;
+                    gu[1] += v * du * wy;
+                    gv[0] += v * dv * wx;
+                    gv[1] += v * dv * wy;
                 }
-                let f = kernel.dw_dr(r, hi) / r;
-                let (wx, wy) = (f * dx, f * dy);
-                let v = mass[j] / density[j];
-                b[0] -= v * wx * dx;
-                b[1] -= v * wx * dy;
-                b[2] -= v * wy * dx;
-                b[3] -= v * wy * dy;
-                let (du, dv) = (ux[j] - ux[i], uy[j] - uy[i]);
-                gu[0] += v * du * wx;
-                gu[1] += v * du * wy;
-                gv[0] += v * dv * wx;
-                gv[1] += v * dv * wy;
-            }
-            *grad = if one_d {
-                if b[0].abs() > 1e-12 {
-                    [gu[0] / b[0], 0.0, 0.0, 0.0]
+                *grad = if one_d {
+                    if b[0].abs() > 1e-12 {
+                        [gu[0] / b[0], 0.0, 0.0, 0.0]
+                    } else {
+                        [gu[0], 0.0, 0.0, 0.0]
+                    }
                 } else {
-                    [gu[0], 0.0, 0.0, 0.0]
-                }
-            } else {
-                let det = b[0] * b[3] - b[1] * b[2];
-                if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
-                    // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
-                    let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
-                    let solve = |g: [f64; 2]| [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]];
-                    let (su, sv) = (solve(gu), solve(gv));
-                    [su[0], su[1], sv[0], sv[1]]
-                } else {
-                    [gu[0], gu[1], gv[0], gv[1]]
-                }
-            };
-        });
+                    let det = b[0] * b[3] - b[1] * b[2];
+                    if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
+                        // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
+                        let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
+                        let solve = |g: [f64; 2]| {
+                            [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]]
+                        };
+                        let (su, sv) = (solve(gu), solve(gv));
+                        [su[0], su[1], sv[0], sv[1]]
+                    } else {
+                        [gu[0], gu[1], gv[0], gv[1]]
+                    }
+                };
+            });
         for k in 0..self.ghost_source.len() {
             let s = self.ghost_source[k] as usize;
-            self.velocity_gradient[n + k] = self.ghost_mirror[k].gradient(self.velocity_gradient[s]);
+            self.velocity_gradient[n + k] =
+                self.ghost_mirror[k].gradient(self.velocity_gradient[s]);
         }
     }
 
@@ -528,16 +596,18 @@ impl Simulation {
             &self.lists,
             &self.bed,
         );
-        (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]).into_par_iter().enumerate().for_each(
-            |(i, (ax, ay, drho))| {
+        (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (ax, ay, drho))| {
                 let (hi, pi) = (h[i], pressure[i]);
-                let ci = (g * density[i] / dpd).sqrt() + ux[i].hypot(uy[i]);
+                let ci = (g * density[i] / dpd).sqrt() + norm(ux[i], uy[i]);
                 let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
                 let (mut bx, mut by) = (0.0, 0.0);
                 for &j in lists.of(i) {
                     let j = j as usize;
                     let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
-                    let r = dx.hypot(dy);
+                    let r = norm(dx, dy);
                     let hj = h[j];
                     if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
                         continue;
@@ -545,7 +615,7 @@ impl Simulation {
                     let fi = kernel.dw_dr(r, hi) / r;
                     let fj = kernel.dw_dr(r, hj) / r;
                     let (du, dv) = (ux[i] - ux[j], uy[i] - uy[j]);
-                    let cj = (g * density[j] / dpd).sqrt() + ux[j].hypot(uy[j]);
+                    let cj = (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]);
                     let signal = ci.max(cj);
                     let mean_density = 0.5 * (density[i] + density[j]);
                     let eta = 0.1 * 0.5 * (hi + hj);
@@ -563,7 +633,8 @@ impl Simulation {
                             let (gi, gj) = (grad[i], grad[j]);
                             let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
                             let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
-                            -signal * (su * dx + sv * dy) / (mean_density * (r * r + eta * eta).sqrt())
+                            -signal * (su * dx + sv * dy)
+                                / (mean_density * (r * r + eta * eta).sqrt())
                         }
                         Stabilization::ArtificialViscosity => {
                             let approach = du * dx + dv * dy;
@@ -575,10 +646,13 @@ impl Simulation {
                             }
                         }
                     };
-                    let coef = mass[j] * ((pi + 0.5 * pi_ij) * fi + (pressure[j] + 0.5 * pi_ij) * fj);
+                    let coef =
+                        mass[j] * ((pi + 0.5 * pi_ij) * fi + (pressure[j] + 0.5 * pi_ij) * fj);
                     tx += coef * dx;
                     ty += coef * dy;
-                    let bed_coef = dpd * mass[j] / density[j] * (bed_z[j] - bed_z[i]) * (pi * fi + pressure[j] * fj);
+                    let bed_coef = dpd * mass[j] / density[j]
+                        * (bed_z[j] - bed_z[i])
+                        * (pi * fi + pressure[j] * fj);
                     bx += bed_coef * dx;
                     by += bed_coef * dy;
                     dr += mass[j] * (du * dx + dv * dy) * fi;
@@ -594,8 +668,7 @@ impl Simulation {
                 *ax = -nx - correction * sx;
                 *ay = -ny - correction * sy;
                 *drho = dr;
-            },
-        );
+            });
     }
 
     /// Velocity of point j (fluid or ghost) at the end of a step.
@@ -621,17 +694,32 @@ impl Simulation {
             .map(|i| {
                 let b = self.bed.z(self.x[i], self.y[i]);
                 let d = self.depth(i);
-                self.mass[i] * (0.5 * (self.vx[i].powi(2) + self.vy[i].powi(2)) + GRAVITY * (b + 0.5 * d))
+                self.mass[i]
+                    * (0.5 * (self.vx[i].powi(2) + self.vy[i].powi(2)) + GRAVITY * (b + 0.5 * d))
             })
             .sum()
     }
 
     pub fn has_invalid_state(&self) -> bool {
         (0..self.n).any(|i| {
-            !(self.x[i].is_finite() && self.y[i].is_finite() && self.vx[i].is_finite() && self.vy[i].is_finite())
-                || !self.density[i].is_finite()
+            [
+                self.x[i],
+                self.y[i],
+                self.vx[i],
+                self.vy[i],
+                self.density[i],
+            ]
+            .iter()
+            .any(|v| !v.is_finite())
         })
     }
+}
+
+/// |(x, y)|. `f64::hypot` guards against overflow that cannot happen here, at several times
+/// the cost, and it sat in every pair loop.
+#[inline(always)]
+pub(crate) fn norm(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
 }
 
 /// h = (h^D ρ / ρ)^(1/D), capped.
@@ -681,9 +769,13 @@ impl<'a> FrictionModel<'a> {
             return 1.0;
         }
         let depth = density / self.density_per_depth;
-        let radius = if self.dim == 1 { self.width * depth / (self.width + 2.0 * depth) } else { depth };
+        let radius = if self.dim == 1 {
+            self.width * depth / (self.width + 2.0 * depth)
+        } else {
+            depth
+        };
         let radius = radius.max(self.min_depth);
-        1.0 / (1.0 + dt * GRAVITY * n * n * vx.hypot(vy) / radius.powf(4.0 / 3.0))
+        1.0 / (1.0 + dt * GRAVITY * n * n * norm(vx, vy) / radius.powf(4.0 / 3.0))
     }
 }
 

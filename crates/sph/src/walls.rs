@@ -19,7 +19,15 @@ impl Mirror {
     fn across(normal: [f64; 2], point: [f64; 2]) -> Mirror {
         let [nx, ny] = normal;
         let an = point[0] * nx + point[1] * ny;
-        Mirror { m: [1.0 - 2.0 * nx * nx, -2.0 * nx * ny, -2.0 * nx * ny, 1.0 - 2.0 * ny * ny], t: [2.0 * an * nx, 2.0 * an * ny] }
+        Mirror {
+            m: [
+                1.0 - 2.0 * nx * nx,
+                -2.0 * nx * ny,
+                -2.0 * nx * ny,
+                1.0 - 2.0 * ny * ny,
+            ],
+            t: [2.0 * an * nx, 2.0 * an * ny],
+        }
     }
 
     /// `self` after `first`.
@@ -27,14 +35,25 @@ impl Mirror {
         let a = &self.m;
         let b = &first.m;
         Mirror {
-            m: [a[0] * b[0] + a[1] * b[2], a[0] * b[1] + a[1] * b[3], a[2] * b[0] + a[3] * b[2], a[2] * b[1] + a[3] * b[3]],
-            t: [a[0] * first.t[0] + a[1] * first.t[1] + self.t[0], a[2] * first.t[0] + a[3] * first.t[1] + self.t[1]],
+            m: [
+                a[0] * b[0] + a[1] * b[2],
+                a[0] * b[1] + a[1] * b[3],
+                a[2] * b[0] + a[3] * b[2],
+                a[2] * b[1] + a[3] * b[3],
+            ],
+            t: [
+                a[0] * first.t[0] + a[1] * first.t[1] + self.t[0],
+                a[2] * first.t[0] + a[3] * first.t[1] + self.t[1],
+            ],
         }
     }
 
     #[inline]
     pub fn point(&self, x: f64, y: f64) -> (f64, f64) {
-        (self.m[0] * x + self.m[1] * y + self.t[0], self.m[2] * x + self.m[3] * y + self.t[1])
+        (
+            self.m[0] * x + self.m[1] * y + self.t[0],
+            self.m[2] * x + self.m[3] * y + self.t[1],
+        )
     }
 
     #[inline]
@@ -47,8 +66,18 @@ impl Mirror {
     pub fn gradient(&self, g: [f64; 4]) -> [f64; 4] {
         let m = &self.m;
         // mg = M G
-        let mg = [m[0] * g[0] + m[1] * g[2], m[0] * g[1] + m[1] * g[3], m[2] * g[0] + m[3] * g[2], m[2] * g[1] + m[3] * g[3]];
-        [mg[0] * m[0] + mg[1] * m[1], mg[0] * m[2] + mg[1] * m[3], mg[2] * m[0] + mg[3] * m[1], mg[2] * m[2] + mg[3] * m[3]]
+        let mg = [
+            m[0] * g[0] + m[1] * g[2],
+            m[0] * g[1] + m[1] * g[3],
+            m[2] * g[0] + m[3] * g[2],
+            m[2] * g[1] + m[3] * g[3],
+        ];
+        [
+            mg[0] * m[0] + mg[1] * m[1],
+            mg[0] * m[2] + mg[1] * m[3],
+            mg[2] * m[0] + mg[3] * m[1],
+            mg[2] * m[2] + mg[3] * m[3],
+        ]
     }
 }
 
@@ -97,20 +126,46 @@ pub struct PlanWalls {
 /// What the domain is, for inside tests.
 #[derive(Debug, Clone)]
 pub enum Domain {
-    Interval { xmin: f64, xmax: f64 },
-    Rectangle { xmin: f64, ymin: f64, xmax: f64, ymax: f64 },
+    Interval {
+        xmin: f64,
+        xmax: f64,
+    },
+    Rectangle {
+        xmin: f64,
+        ymin: f64,
+        xmax: f64,
+        ymax: f64,
+    },
     Cells(Grid),
 }
 
 impl Domain {
     pub fn of(bed: &Bed, dim: u8) -> Domain {
         match bed {
-            Bed::Profile { x, .. } => Domain::Interval { xmin: x[0], xmax: x[x.len() - 1] },
-            Bed::Plane { xmin, xmax, .. } if dim == 1 => Domain::Interval { xmin: *xmin, xmax: *xmax },
-            Bed::Plane { xmin, ymin, xmax, ymax, .. } => {
-                Domain::Rectangle { xmin: *xmin, ymin: *ymin, xmax: *xmax, ymax: *ymax }
-            }
-            Bed::Grid(g) if dim == 1 => Domain::Interval { xmin: g.x0, xmax: g.xmax() },
+            Bed::Profile { x, .. } => Domain::Interval {
+                xmin: x[0],
+                xmax: x[x.len() - 1],
+            },
+            Bed::Plane { xmin, xmax, .. } if dim == 1 => Domain::Interval {
+                xmin: *xmin,
+                xmax: *xmax,
+            },
+            Bed::Plane {
+                xmin,
+                ymin,
+                xmax,
+                ymax,
+                ..
+            } => Domain::Rectangle {
+                xmin: *xmin,
+                ymin: *ymin,
+                xmax: *xmax,
+                ymax: *ymax,
+            },
+            Bed::Grid(g) if dim == 1 => Domain::Interval {
+                xmin: g.x0,
+                xmax: g.xmax(),
+            },
             Bed::Grid(g) => Domain::Cells(g.clone()),
         }
     }
@@ -118,7 +173,12 @@ impl Domain {
     pub fn contains(&self, x: f64, y: f64) -> bool {
         match self {
             Domain::Interval { xmin, xmax } => x >= *xmin && x <= *xmax,
-            Domain::Rectangle { xmin, ymin, xmax, ymax } => x >= *xmin && x <= *xmax && y >= *ymin && y <= *ymax,
+            Domain::Rectangle {
+                xmin,
+                ymin,
+                xmax,
+                ymax,
+            } => x >= *xmin && x <= *xmax && y >= *ymin && y <= *ymax,
             Domain::Cells(g) => g.contains(x, y),
         }
     }
@@ -127,7 +187,12 @@ impl Domain {
     pub fn bounds(&self) -> [f64; 4] {
         match self {
             Domain::Interval { xmin, xmax } => [*xmin, 0.0, *xmax, 0.0],
-            Domain::Rectangle { xmin, ymin, xmax, ymax } => [*xmin, *ymin, *xmax, *ymax],
+            Domain::Rectangle {
+                xmin,
+                ymin,
+                xmax,
+                ymax,
+            } => [*xmin, *ymin, *xmax, *ymax],
             Domain::Cells(g) => [g.x0, g.y0, g.xmax(), g.ymax()],
         }
     }
@@ -139,12 +204,38 @@ pub const MAX_GHOSTS_PER_PARTICLE: usize = 8;
 impl Walls {
     pub fn of(domain: &Domain, typical_radius: f64) -> Walls {
         let segments = match domain {
-            Domain::Interval { xmin, xmax } => return Walls::Channel { xmin: *xmin, xmax: *xmax },
-            Domain::Rectangle { xmin, ymin, xmax, ymax } => vec![
-                Segment { a: [*xmin, *ymin], b: [*xmax, *ymin], normal: [0.0, 1.0] },
-                Segment { a: [*xmax, *ymin], b: [*xmax, *ymax], normal: [-1.0, 0.0] },
-                Segment { a: [*xmax, *ymax], b: [*xmin, *ymax], normal: [0.0, -1.0] },
-                Segment { a: [*xmin, *ymax], b: [*xmin, *ymin], normal: [1.0, 0.0] },
+            Domain::Interval { xmin, xmax } => {
+                return Walls::Channel {
+                    xmin: *xmin,
+                    xmax: *xmax,
+                }
+            }
+            Domain::Rectangle {
+                xmin,
+                ymin,
+                xmax,
+                ymax,
+            } => vec![
+                Segment {
+                    a: [*xmin, *ymin],
+                    b: [*xmax, *ymin],
+                    normal: [0.0, 1.0],
+                },
+                Segment {
+                    a: [*xmax, *ymin],
+                    b: [*xmax, *ymax],
+                    normal: [-1.0, 0.0],
+                },
+                Segment {
+                    a: [*xmax, *ymax],
+                    b: [*xmin, *ymax],
+                    normal: [0.0, -1.0],
+                },
+                Segment {
+                    a: [*xmin, *ymax],
+                    b: [*xmin, *ymin],
+                    normal: [1.0, 0.0],
+                },
             ],
             Domain::Cells(g) => grid_walls(g),
         };
@@ -172,12 +263,26 @@ impl Walls {
             bin_segments.extend_from_slice(b);
             bin_start.push(bin_segments.len() as u32);
         }
-        Walls::Plan(PlanWalls { segments, origin: [xmin, ymin], bin_size, nx, ny, bin_start, bin_segments })
+        Walls::Plan(PlanWalls {
+            segments,
+            origin: [xmin, ymin],
+            bin_size,
+            nx,
+            ny,
+            bin_start,
+            bin_segments,
+        })
     }
 
     /// The mirrors that make ghosts of a particle at (x, y) for kernels reaching `radius`.
     /// Returns how many were written to `out`.
-    pub fn ghosts(&self, x: f64, y: f64, radius: f64, out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE]) -> usize {
+    pub fn ghosts(
+        &self,
+        x: f64,
+        y: f64,
+        radius: f64,
+        out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
+    ) -> usize {
         match self {
             Walls::Channel { xmin, xmax } => {
                 let mut n = 0;
@@ -197,7 +302,15 @@ impl Walls {
 
     /// Keep a step from `(x0, y0)` to `(x1, y1)` inside: a crossing is reflected at the wall
     /// together with the velocity's normal component. Returns the end point and velocity.
-    pub fn constrain(&self, x0: f64, y0: f64, x1: f64, y1: f64, vx: f64, vy: f64) -> (f64, f64, f64, f64) {
+    pub fn constrain(
+        &self,
+        x0: f64,
+        y0: f64,
+        x1: f64,
+        y1: f64,
+        vx: f64,
+        vy: f64,
+    ) -> (f64, f64, f64, f64) {
         match self {
             Walls::Channel { xmin, xmax } => {
                 let (mut x, mut v) = (x1, vx);
@@ -225,15 +338,21 @@ impl Walls {
 
 impl PlanWalls {
     fn for_each_segment_near(&self, xa: f64, ya: f64, xb: f64, yb: f64, mut f: impl FnMut(usize)) {
-        let bx = |v: f64| (((v - self.origin[0]) / self.bin_size).floor().max(0.0) as usize).min(self.nx - 1);
-        let by = |v: f64| (((v - self.origin[1]) / self.bin_size).floor().max(0.0) as usize).min(self.ny - 1);
+        let bx = |v: f64| {
+            (((v - self.origin[0]) / self.bin_size).floor().max(0.0) as usize).min(self.nx - 1)
+        };
+        let by = |v: f64| {
+            (((v - self.origin[1]) / self.bin_size).floor().max(0.0) as usize).min(self.ny - 1)
+        };
         // Segments may sit in several bins: report each once (lists are short).
         let mut seen = [u32::MAX; 32];
         let mut n_seen = 0;
         for j in by(ya.min(yb))..=by(ya.max(yb)) {
             for i in bx(xa.min(xb))..=bx(xa.max(xb)) {
                 let b = j * self.nx + i;
-                for &k in &self.bin_segments[self.bin_start[b] as usize..self.bin_start[b + 1] as usize] {
+                for &k in
+                    &self.bin_segments[self.bin_start[b] as usize..self.bin_start[b + 1] as usize]
+                {
                     if seen[..n_seen].contains(&k) {
                         continue;
                     }
@@ -247,7 +366,13 @@ impl PlanWalls {
         }
     }
 
-    fn ghosts(&self, x: f64, y: f64, radius: f64, out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE]) -> usize {
+    fn ghosts(
+        &self,
+        x: f64,
+        y: f64,
+        radius: f64,
+        out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
+    ) -> usize {
         let mut walls = [0usize; 4];
         let mut n_walls = 0;
         self.for_each_segment_near(x - radius, y - radius, x + radius, y + radius, |k| {
@@ -286,7 +411,15 @@ impl PlanWalls {
         n
     }
 
-    fn constrain(&self, x0: f64, y0: f64, x1: f64, y1: f64, vx: f64, vy: f64) -> (f64, f64, f64, f64) {
+    fn constrain(
+        &self,
+        x0: f64,
+        y0: f64,
+        x1: f64,
+        y1: f64,
+        vx: f64,
+        vy: f64,
+    ) -> (f64, f64, f64, f64) {
         let (mut sx, mut sy) = (x0, y0);
         let (mut ex, mut ey) = (x1, y1);
         let (mut ux, mut uy) = (vx, vy);
@@ -336,7 +469,11 @@ impl PlanWalls {
 /// grid's edge), merged into maximal straight runs. Normals point into the fluid.
 fn grid_walls(g: &Grid) -> Vec<Segment> {
     let inside = |c: isize, r: isize| -> bool {
-        c >= 0 && r >= 0 && (c as usize) < g.ncols && (r as usize) < g.nrows && !g.at(c as usize, r as usize).is_nan()
+        c >= 0
+            && r >= 0
+            && (c as usize) < g.ncols
+            && (r as usize) < g.nrows
+            && !g.at(c as usize, r as usize).is_nan()
     };
     let cs = g.cell_size;
     let mut segments = Vec::new();
@@ -345,14 +482,20 @@ fn grid_walls(g: &Grid) -> Vec<Segment> {
         for (below_inside, normal) in [(false, [0.0, 1.0]), (true, [0.0, -1.0])] {
             let mut run: Option<isize> = None;
             for c in 0..=g.ncols as isize {
-                let wall = c < g.ncols as isize && inside(c, r - 1) == below_inside && inside(c, r) != below_inside;
+                let wall = c < g.ncols as isize
+                    && inside(c, r - 1) == below_inside
+                    && inside(c, r) != below_inside;
                 match (wall, run) {
                     (true, None) => run = Some(c),
                     (false, Some(c0)) => {
                         let y = g.y0 + r as f64 * cs;
                         let (xa, xb) = (g.x0 + c0 as f64 * cs, g.x0 + c as f64 * cs);
                         // Orientation does not matter for the tests used; keep a before b in x.
-                        segments.push(Segment { a: [xa, y], b: [xb, y], normal });
+                        segments.push(Segment {
+                            a: [xa, y],
+                            b: [xb, y],
+                            normal,
+                        });
                         run = None;
                     }
                     _ => {}
@@ -365,13 +508,19 @@ fn grid_walls(g: &Grid) -> Vec<Segment> {
         for (west_inside, normal) in [(false, [1.0, 0.0]), (true, [-1.0, 0.0])] {
             let mut run: Option<isize> = None;
             for r in 0..=g.nrows as isize {
-                let wall = r < g.nrows as isize && inside(c - 1, r) == west_inside && inside(c, r) != west_inside;
+                let wall = r < g.nrows as isize
+                    && inside(c - 1, r) == west_inside
+                    && inside(c, r) != west_inside;
                 match (wall, run) {
                     (true, None) => run = Some(r),
                     (false, Some(r0)) => {
                         let x = g.x0 + c as f64 * cs;
                         let (ya, yb) = (g.y0 + r0 as f64 * cs, g.y0 + r as f64 * cs);
-                        segments.push(Segment { a: [x, ya], b: [x, yb], normal });
+                        segments.push(Segment {
+                            a: [x, ya],
+                            b: [x, yb],
+                            normal,
+                        });
                         run = None;
                     }
                     _ => {}
@@ -387,7 +536,15 @@ mod tests {
     use super::*;
 
     fn rect() -> Walls {
-        Walls::of(&Domain::Rectangle { xmin: 0.0, ymin: 0.0, xmax: 10.0, ymax: 5.0 }, 1.0)
+        Walls::of(
+            &Domain::Rectangle {
+                xmin: 0.0,
+                ymin: 0.0,
+                xmax: 10.0,
+                ymax: 5.0,
+            },
+            1.0,
+        )
     }
 
     #[test]
@@ -397,8 +554,12 @@ mod tests {
         assert_eq!(n, 3);
         let mut pts: Vec<(f64, f64)> = out[..n].iter().map(|m| m.point(0.3, 0.4)).collect();
         pts.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
-        assert!(close(pts[0], (-0.3, -0.4)) && close(pts[1], (-0.3, 0.4)) && close(pts[2], (0.3, -0.4)), "{pts:?}");
+        let close =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
+        assert!(
+            close(pts[0], (-0.3, -0.4)) && close(pts[1], (-0.3, 0.4)) && close(pts[2], (0.3, -0.4)),
+            "{pts:?}"
+        );
         assert_eq!(rect().ghosts(5.0, 2.5, 1.0, &mut out), 0);
     }
 
@@ -417,7 +578,14 @@ mod tests {
         // 3 x 3 cells, the centre one outside the domain.
         let mut values = vec![1.0; 9];
         values[4] = f64::NAN;
-        let g = Grid { x0: 0.0, y0: 0.0, cell_size: 1.0, ncols: 3, nrows: 3, values };
+        let g = Grid {
+            x0: 0.0,
+            y0: 0.0,
+            cell_size: 1.0,
+            ncols: 3,
+            nrows: 3,
+            values,
+        };
         let segs = grid_walls(&g);
         // Outer boundary: 4 straight walls; the hole: 4 walls.
         assert_eq!(segs.len(), 8, "{segs:?}");

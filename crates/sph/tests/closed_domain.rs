@@ -23,10 +23,19 @@ fn stoker_2d(ratio: f64, check_cross_velocity: bool) {
     let h_r = ratio * h_l;
     let sim = simulate(&channel_2d(h_l, h_r, dx, length, width), t, 2);
     let x0 = length / 2.0;
-    let (a, b) = (x0 - (G * h_l).sqrt() * t, stoker_bore(t, x0, h_l, h_r) + 5.0);
+    let (a, b) = (
+        x0 - (G * h_l).sqrt() * t,
+        stoker_bore(t, x0, h_l, h_r) + 5.0,
+    );
     let mut worst = 0.0f64;
     for y in [0.05, 0.5, 0.95] {
-        let err = l1(a, b, 2000, |x| depth_at(&sim, x, y), |x| stoker(x, t, x0, h_l, h_r).0) / h_l;
+        let err = l1(
+            a,
+            b,
+            2000,
+            |x| depth_at(&sim, x, y),
+            |x| stoker(x, t, x0, h_l, h_r).0,
+        ) / h_l;
         worst = worst.max(err);
     }
     let snap = sim.snapshot();
@@ -99,16 +108,30 @@ fn closed_basin_conserves_volume_and_keeps_every_particle_inside() {
     for k in 1..=16 {
         sim.advance_to(0.25 * k as f64, &pool).unwrap();
         for s in sim.snapshot() {
-            assert!(sim.in_domain(s.x, s.y), "particle {} at ({}, {}) outside at t = {}", s.id, s.x, s.y, sim.time_s());
+            assert!(
+                sim.in_domain(s.x, s.y),
+                "particle {} at ({}, {}) outside at t = {}",
+                s.id,
+                s.x,
+                s.y,
+                sim.time_s()
+            );
         }
     }
     assert_eq!(sim.particles(), n);
     let err = 100.0 * (sim.volume_m3() - v0) / v0;
     assert!(err.abs() <= 1e-8, "volume error {err} %");
-    println!("basin: {n} particles, volume error {err:.2e} %, {} wall reflections", sim.wall_reflections);
+    println!(
+        "basin: {n} particles, volume error {err:.2e} %, {} wall reflections",
+        sim.wall_reflections
+    );
     // The summary of a full run says the same.
     let out = run(&p, &pool, &mut NoObserver).unwrap();
-    assert!(out.summary.volume.error_pct.abs() <= 1e-8, "{:?}", out.summary.volume);
+    assert!(
+        out.summary.volume.error_pct.abs() <= 1e-8,
+        "{:?}",
+        out.summary.volume
+    );
     assert_eq!(out.summary.particles_lost, 0);
 }
 
@@ -144,17 +167,34 @@ fn thin_sheet_with_strong_friction_slows_and_stops() {
         fronts.push(snap.iter().map(|s| s.x).fold(0.0, f64::max));
         mean_speeds.push(snap.iter().map(|s| s.vx).sum::<f64>() / snap.len() as f64);
     }
-    let vmax = sim.snapshot().iter().map(|s| s.vx.abs()).fold(0.0, f64::max);
+    let vmax = sim
+        .snapshot()
+        .iter()
+        .map(|s| s.vx.abs())
+        .fold(0.0, f64::max);
     println!(
         "thin sheet: front {:.3} m after 1 s, {:.3} m after 30 s; mean vx {:.3e} after 1 s, {:.3e} after 30 s; max |v| {vmax:.2e}",
         fronts[1], fronts[30], mean_speeds[0], mean_speeds[29]
     );
     assert!(fronts[1] > 10.2, "the front advanced");
-    assert!(fronts.windows(2).all(|w| w[1] >= w[0] - 1e-9), "the front never moves back");
+    assert!(
+        fronts.windows(2).all(|w| w[1] >= w[0] - 1e-9),
+        "the front never moves back"
+    );
     // Friction takes the 2 m/s out of the sheet within a second; after that it only spreads
     // under its own depth gradient, ever more slowly, and never flows back.
-    assert!(mean_speeds[0] < 0.05 * 2.0, "mean speed {} after 1 s", mean_speeds[0]);
-    assert!(mean_speeds.iter().all(|&v| v > 0.0), "the sheet as a whole never reverses");
-    assert!(fronts[30] - fronts[20] < 0.5 * (fronts[10] - fronts[0]), "the front slows: {fronts:?}");
+    assert!(
+        mean_speeds[0] < 0.05 * 2.0,
+        "mean speed {} after 1 s",
+        mean_speeds[0]
+    );
+    assert!(
+        mean_speeds.iter().all(|&v| v > 0.0),
+        "the sheet as a whole never reverses"
+    );
+    assert!(
+        fronts[30] - fronts[20] < 0.5 * (fronts[10] - fronts[0]),
+        "the front slows: {fronts:?}"
+    );
     assert!(vmax < 0.05, "max |v| {vmax} after 30 s");
 }

@@ -22,21 +22,37 @@ fn dam_break_1d(h_l: f64, h_r: f64, dx: f64, length: f64, stabilization: &str) -
 #[test]
 fn stoker_reference_matches_the_published_figures() {
     let (h, u) = stoker(1200.0, 50.0, 1000.0, 10.0, 5.0);
-    assert!((h - 7.269).abs() < 2e-3 && (u - 2.920).abs() < 2e-3, "{h} {u}");
+    assert!(
+        (h - 7.269).abs() < 2e-3 && (u - 2.920).abs() < 2e-3,
+        "{h} {u}"
+    );
     assert!((stoker_bore(50.0, 1000.0, 10.0, 5.0) - 1467.7).abs() < 0.2);
     let (h, u) = stoker(1200.0, 50.0, 1000.0, 10.0, 1.0);
-    assert!((h - 3.962).abs() < 2e-3 && (u - 7.341).abs() < 2e-3, "{h} {u}");
+    assert!(
+        (h - 3.962).abs() < 2e-3 && (u - 7.341).abs() < 2e-3,
+        "{h} {u}"
+    );
     assert!((stoker_bore(50.0, 1000.0, 10.0, 1.0) - 1491.0).abs() < 0.2);
 }
 
 #[test]
 fn ritter_dry_bed_1d() {
     let (h0, dx, length, t) = (1.0, 0.1, 400.0, 20.0);
-    let sim = simulate(&dam_break_1d(h0, 0.0, dx, length, "lax_friedrichs_muscl"), t, 2);
+    let sim = simulate(
+        &dam_break_1d(h0, 0.0, dx, length, "lax_friedrichs_muscl"),
+        t,
+        2,
+    );
     let x0 = length / 2.0;
     let c0 = (G * h0).sqrt();
     let (a, b) = (x0 - c0 * t, x0 + 2.0 * c0 * t);
-    let err = l1(a, b, 4000, |x| depth_at(&sim, x, 0.0), |x| ritter_depth(x, t, x0, h0)) / h0;
+    let err = l1(
+        a,
+        b,
+        4000,
+        |x| depth_at(&sim, x, 0.0),
+        |x| ritter_depth(x, t, x0, h0),
+    ) / h0;
     let front = sim.snapshot().iter().map(|p| p.x).fold(0.0, f64::max);
     println!("Ritter 1D: L1/h0 = {err:.4e}, front at {front:.2} (exact {b:.2})");
     assert!(err <= 0.01, "L1 error {err}");
@@ -45,10 +61,23 @@ fn ritter_dry_bed_1d() {
 fn stoker_1d(ratio: f64) -> (f64, f64, f64) {
     let (h_l, dx, length, t) = (1.0, 0.1, 200.0, 10.0);
     let h_r = ratio * h_l;
-    let sim = simulate(&dam_break_1d(h_l, h_r, dx, length, "lax_friedrichs_muscl"), t, 2);
+    let sim = simulate(
+        &dam_break_1d(h_l, h_r, dx, length, "lax_friedrichs_muscl"),
+        t,
+        2,
+    );
     let x0 = length / 2.0;
-    let (a, b) = (x0 - (G * h_l).sqrt() * t, stoker_bore(t, x0, h_l, h_r) + 0.1 * length / 2.0);
-    let err = l1(a, b, 4000, |x| depth_at(&sim, x, 0.0), |x| stoker(x, t, x0, h_l, h_r).0) / h_l;
+    let (a, b) = (
+        x0 - (G * h_l).sqrt() * t,
+        stoker_bore(t, x0, h_l, h_r) + 0.1 * length / 2.0,
+    );
+    let err = l1(
+        a,
+        b,
+        4000,
+        |x| depth_at(&sim, x, 0.0),
+        |x| stoker(x, t, x0, h_l, h_r).0,
+    ) / h_l;
     // The bore: where the depth crosses the middle of the jump, scanning from downstream.
     let exact = stoker_bore(t, x0, h_l, h_r);
     let hm = stoker(exact - 1e-6, t, x0, h_l, h_r).0;
@@ -65,29 +94,46 @@ fn stoker_1d(ratio: f64) -> (f64, f64, f64) {
 fn stoker_wet_bed_1d_ratio_0_1() {
     let (err, bore, exact) = stoker_1d(0.1);
     assert!(err <= 0.01, "L1 error {err}");
-    assert!((bore - exact).abs() <= 2.0 * 0.1, "bore at {bore}, exact {exact}");
+    assert!(
+        (bore - exact).abs() <= 2.0 * 0.1,
+        "bore at {bore}, exact {exact}"
+    );
 }
 
 #[test]
 fn stoker_wet_bed_1d_ratio_0_5() {
     let (err, bore, exact) = stoker_1d(0.5);
     assert!(err <= 0.01, "L1 error {err}");
-    assert!((bore - exact).abs() <= 2.0 * 0.1, "bore at {bore}, exact {exact}");
+    assert!(
+        (bore - exact).abs() <= 2.0 * 0.1,
+        "bore at {bore}, exact {exact}"
+    );
 }
 
 #[test]
 #[ignore = "diagnostic"]
 fn ritter_profile() {
     let (h0, dx, length, t) = (1.0, 0.1, 400.0, 20.0);
-    let sim = simulate(&dam_break_1d(h0, 0.0, dx, length, "lax_friedrichs_muscl"), t, 2);
+    let sim = simulate(
+        &dam_break_1d(h0, 0.0, dx, length, "lax_friedrichs_muscl"),
+        t,
+        2,
+    );
     let x0 = length / 2.0;
     for k in 0..40 {
         let x = 130.0 + k as f64 * 5.0;
-        println!("{x:7.1} {:.5} {:.5}", depth_at(&sim, x, 0.0), ritter_depth(x, t, x0, h0));
+        println!(
+            "{x:7.1} {:.5} {:.5}",
+            depth_at(&sim, x, 0.0),
+            ritter_depth(x, t, x0, h0)
+        );
     }
     let mut s = sim.snapshot();
     s.sort_by(|a, b| a.x.total_cmp(&b.x));
     for p in s.iter().rev().take(8) {
-        println!("tip x {:.2} d {:.5} v {:.3} h {:.3} m {:.4}", p.x, p.depth, p.vx, p.smoothing_length, p.mass);
+        println!(
+            "tip x {:.2} d {:.5} v {:.3} h {:.3} m {:.4}",
+            p.x, p.depth, p.vx, p.smoothing_length, p.mass
+        );
     }
 }

@@ -12,7 +12,8 @@ fn watch(json: &str, t_end: f64, checks: usize, level: f64) -> (f64, f64, Simula
     let mut sim = Simulation::from_scenario(&p, &pool).unwrap();
     let (mut vmax, mut eta_max) = (0.0f64, 0.0f64);
     for k in 1..=checks {
-        sim.advance_to(t_end * k as f64 / checks as f64, &pool).unwrap();
+        sim.advance_to(t_end * k as f64 / checks as f64, &pool)
+            .unwrap();
         for s in sim.snapshot() {
             vmax = vmax.max(s.vx.hypot(s.vy));
             eta_max = eta_max.max((s.depth + sim.bed_z(s.x, s.y) - level).abs());
@@ -37,7 +38,13 @@ fn lake_at_rest_over_a_smooth_hump_1d() {
     let xs: Vec<f64> = (0..n).map(|k| k as f64 / (n - 1) as f64).collect();
     let zs: Vec<f64> = xs
         .iter()
-        .map(|&x| if x > 0.25 && x < 0.75 { 0.05 * (1.0 + (std::f64::consts::PI * (4.0 * x + 0.5)).sin()) } else { 0.0 })
+        .map(|&x| {
+            if x > 0.25 && x < 0.75 {
+                0.05 * (1.0 + (std::f64::consts::PI * (4.0 * x + 0.5)).sin())
+            } else {
+                0.0
+            }
+        })
         .collect();
     // 0.5 s per crossing: 40 crossings.
     let (vmax, eta, _) = watch(&profile_json(&xs, &zs, 0.4, 0.005), 20.0, 40, 0.4);
@@ -59,7 +66,8 @@ fn lake_2d(terrain: &str, dx: f64, t_end: f64) -> (f64, f64) {
 /// surface at 1 m, 5,000 particles, 10 crossings of the basin (0.64 s each).
 #[test]
 fn lake_at_rest_over_a_bump_2d_grid() {
-    let terrain = grid_terrain(|x, y| 0.3 * (-4.0 * (x - 1.0f64).powi(2) - 8.0 * (y - 0.5f64).powi(2)).exp());
+    let terrain =
+        grid_terrain(|x, y| 0.3 * (-4.0 * (x - 1.0f64).powi(2) - 8.0 * (y - 0.5f64).powi(2)).exp());
     let (vmax, eta) = lake_2d(&terrain, 0.02, 6.4);
     println!("lake over smooth bump 2D: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m");
     assert!(vmax <= 1e-3, "max |v| {vmax}");
@@ -71,7 +79,9 @@ fn lake_at_rest_over_a_bump_2d_grid() {
 #[test]
 #[ignore = "reported figure: max |v| about 2e-2 m/s at 2 cm spacing, 5e-3 at 1 cm; the 1e-3 bound needs about 0.5 cm"]
 fn lake_at_rest_over_the_steep_bump_2d_grid() {
-    let terrain = grid_terrain(|x, y| 0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp());
+    let terrain = grid_terrain(|x, y| {
+        0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp()
+    });
     let (vmax, eta) = lake_2d(&terrain, 0.01, 2.0);
     println!("lake over steep bump 2D: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m");
     assert!(vmax <= 1e-3, "max |v| {vmax}");
@@ -98,5 +108,7 @@ fn grid_terrain(f: impl Fn(f64, f64) -> f64) -> String {
             z.push(f((col as f64 + 0.5) * cs, (row as f64 + 0.5) * cs));
         }
     }
-    format!(r#"{{ "grid": {{ "x0": 0, "y0": 0, "cell_size": {cs}, "ncols": {ncols}, "nrows": {nrows}, "z": {z:?} }} }}"#)
+    format!(
+        r#"{{ "grid": {{ "x0": 0, "y0": 0, "cell_size": {cs}, "ncols": {ncols}, "nrows": {nrows}, "z": {z:?} }} }}"#
+    )
 }

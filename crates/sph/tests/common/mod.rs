@@ -5,12 +5,16 @@ use floodsph_scenario::{prepare, FileAccess, Prepared};
 use floodsph_sph::Simulation;
 
 pub fn prepared(json: &str) -> Prepared {
-    let scenario = floodsph_scenario::parse(json).unwrap_or_else(|e| panic!("test scenario invalid: {e}"));
+    let scenario =
+        floodsph_scenario::parse(json).unwrap_or_else(|e| panic!("test scenario invalid: {e}"));
     prepare(&scenario, FileAccess::Denied).unwrap_or_else(|e| panic!("test scenario invalid: {e}"))
 }
 
 pub fn pool(threads: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
 }
 
 pub fn simulate(json: &str, t_end: f64, threads: usize) -> Simulation {
@@ -24,10 +28,13 @@ pub fn simulate(json: &str, t_end: f64, threads: usize) -> Simulation {
 /// Mean of |f(x) - g(x)| over [a, b], by the midpoint rule on `samples` points.
 pub fn l1(a: f64, b: f64, samples: usize, f: impl Fn(f64) -> f64, g: impl Fn(f64) -> f64) -> f64 {
     let dx = (b - a) / samples as f64;
-    (0..samples).map(|k| {
-        let x = a + (k as f64 + 0.5) * dx;
-        (f(x) - g(x)).abs()
-    }).sum::<f64>() / samples as f64
+    (0..samples)
+        .map(|k| {
+            let x = a + (k as f64 + 0.5) * dx;
+            (f(x) - g(x)).abs()
+        })
+        .sum::<f64>()
+        / samples as f64
 }
 
 /// Interpolated depth (0 where dry).
