@@ -189,6 +189,7 @@ fn check_submission(body: &[u8], max_attempts: u32) -> Result<NewJob, ApiError> 
         .map_err(|e| ApiError::new(StatusCode::BAD_REQUEST, "malformed_json", e.to_string()))?;
     let scenario = floodsph_scenario::parse(text)?;
     let prepared = floodsph_scenario::prepare(&scenario, FileAccess::Denied)?;
+    floodsph_sph::check_supported(&prepared)?;
     let gauges = prepared
         .scenario
         .gauges

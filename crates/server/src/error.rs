@@ -47,6 +47,25 @@ impl From<ScenarioError> for ApiError {
     }
 }
 
+/// A valid scenario the solver cannot run yet is refused like an invalid one, with its path.
+impl From<floodsph_sph::SolverError> for ApiError {
+    fn from(e: floodsph_sph::SolverError) -> Self {
+        match e {
+            floodsph_sph::SolverError::Unsupported { path, what } => ApiError {
+                status: StatusCode::UNPROCESSABLE_ENTITY,
+                code: "unsupported_scenario",
+                message: format!("not supported yet: {what}"),
+                path: Some(path),
+            },
+            other => ApiError::new(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "invalid_scenario",
+                other.to_string(),
+            ),
+        }
+    }
+}
+
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
         // Details go to the log, not to the client.

@@ -192,6 +192,25 @@ pub fn run(
     })
 }
 
+/// Whether this version of the solver can simulate a valid scenario: callers that queue work
+/// (the service) refuse what it cannot before accepting it.
+pub fn check_supported(prepared: &Prepared) -> Result<(), SolverError> {
+    let scenario = &prepared.scenario;
+    if !scenario.boundaries.is_empty() {
+        return Err(SolverError::Unsupported {
+            path: "boundaries[0]".into(),
+            what: "open boundaries".into(),
+        });
+    }
+    if let Some(k) = scenario.gauges.iter().position(|g| g.segment.is_some()) {
+        return Err(SolverError::Unsupported {
+            path: format!("gauges[{k}]"),
+            what: "line gauges".into(),
+        });
+    }
+    Ok(())
+}
+
 /// t = 0, interval, 2 x interval, ..., and the duration itself.
 pub fn output_times(duration_s: f64, interval_s: f64) -> Vec<f64> {
     let mut times = vec![0.0];

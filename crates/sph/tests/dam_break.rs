@@ -110,30 +110,28 @@ fn stoker_wet_bed_1d_ratio_0_5() {
     );
 }
 
+/// The artificial-viscosity alternative on the same wet dam break.
 #[test]
-#[ignore = "diagnostic"]
-fn ritter_profile() {
-    let (h0, dx, length, t) = (1.0, 0.1, 400.0, 20.0);
+#[ignore = "the artificial-viscosity path ran for over 10 minutes on this 10 s case (its time step collapses, not yet diagnosed)"]
+fn stoker_wet_bed_1d_artificial_viscosity() {
+    let (h_l, h_r, dx, length, t) = (1.0, 0.5, 0.1, 200.0, 10.0);
     let sim = simulate(
-        &dam_break_1d(h0, 0.0, dx, length, "lax_friedrichs_muscl"),
+        &dam_break_1d(h_l, h_r, dx, length, "artificial_viscosity"),
         t,
         2,
     );
     let x0 = length / 2.0;
-    for k in 0..40 {
-        let x = 130.0 + k as f64 * 5.0;
-        println!(
-            "{x:7.1} {:.5} {:.5}",
-            depth_at(&sim, x, 0.0),
-            ritter_depth(x, t, x0, h0)
-        );
-    }
-    let mut s = sim.snapshot();
-    s.sort_by(|a, b| a.x.total_cmp(&b.x));
-    for p in s.iter().rev().take(8) {
-        println!(
-            "tip x {:.2} d {:.5} v {:.3} h {:.3} m {:.4}",
-            p.x, p.depth, p.vx, p.smoothing_length, p.mass
-        );
-    }
+    let (a, b) = (
+        x0 - (G * h_l).sqrt() * t,
+        stoker_bore(t, x0, h_l, h_r) + 10.0,
+    );
+    let err = l1(
+        a,
+        b,
+        4000,
+        |x| depth_at(&sim, x, 0.0),
+        |x| stoker(x, t, x0, h_l, h_r).0,
+    ) / h_l;
+    println!("Stoker 1D ratio 0.5, artificial viscosity: L1/h_l = {err:.4e}");
+    assert!(err <= 0.01, "L1 error {err}");
 }
