@@ -115,28 +115,7 @@ pub fn run(
     let mut particle_steps = 0u64;
     for &target in &times[1..] {
         while sim.t < target {
-            let mut dt = pool.install(|| sim.stable_dt());
-            if !(dt.is_finite() && dt > 0.0) || dt < 1e-9 * first_dt {
-                return Err(SolverError::Diverged {
-                    t_s: sim.t,
-                    reason: format!("time step collapsed to {dt:e} s"),
-                });
-            }
-            // Land exactly on the output time, without leaving a sliver of a step before it.
-            let remaining = target - sim.t;
-            let exact = if dt >= remaining {
-                dt = remaining;
-                true
-            } else {
-                if dt > 0.5 * remaining {
-                    dt = 0.5 * remaining;
-                }
-                false
-            };
-            pool.install(|| sim.step(dt));
-            if exact {
-                sim.t = target;
-            }
+            sim.step_towards(target, first_dt, pool)?;
             particle_steps += sim.particles() as u64;
             pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
             if sim.steps % 64 == 0 && sim.has_invalid_state() {
@@ -233,19 +212,7 @@ impl Simulation {
         prepared: &Prepared,
         pool: &rayon::ThreadPool,
     ) -> Result<Simulation, SolverError> {
-        let scenario = &prepared.scenario;
-        if !scenario.boundaries.is_empty() {
-            return Err(SolverError::Unsupported {
-                path: "boundaries[0]".into(),
-                what: "open boundaries".into(),
-            });
-        }
-        if let Some(k) = scenario.gauges.iter().position(|g| g.segment.is_some()) {
-            return Err(SolverError::Unsupported {
-                path: format!("gauges[{k}]"),
-                what: "line gauges".into(),
-            });
-        }
+        check_supported(prepared)?;
         let spacing = setup::choose_spacing(prepared)?;
         let params = setup::params(prepared, spacing);
         let seed = setup::seed(prepared, &params);
@@ -259,33 +226,45 @@ impl Simulation {
 
     /// Step (at the stable time step) until exactly `t_s`.
     pub fn advance_to(&mut self, t_s: f64, pool: &rayon::ThreadPool) -> Result<(), SolverError> {
+        let first_dt = pool.install(|| self.stable_dt());
         while self.t < t_s {
-            let dt = pool.install(|| self.stable_dt());
-            if !(dt.is_finite() && dt > 0.0) {
-                return Err(SolverError::Diverged {
-                    t_s: self.t,
-                    reason: format!("time step {dt:e} s"),
-                });
-            }
-            let remaining = t_s - self.t;
-            if dt >= remaining {
-                pool.install(|| self.step(remaining));
-                self.t = t_s;
-            } else {
-                // Never leave a sliver of a step before the target.
-                let dt = if dt > 0.5 * remaining {
-                    0.5 * remaining
-                } else {
-                    dt
-                };
-                pool.install(|| self.step(dt));
-            }
+            self.step_towards(t_s, first_dt, pool)?;
             if self.has_invalid_state() {
                 return Err(SolverError::Diverged {
                     t_s: self.t,
-                    reason: "state not finite".into(),
+                    reason: "a particle's state is not finite".into(),
                 });
             }
+        }
+        Ok(())
+    }
+
+    /// One step at the stable time step, shortened to land exactly on `target` without leaving
+    /// a sliver of a step before it. A step below 1e-9 of `reference_dt` is a collapse.
+    fn step_towards(
+        &mut self,
+        target: f64,
+        reference_dt: f64,
+        pool: &rayon::ThreadPool,
+    ) -> Result<(), SolverError> {
+        let dt = pool.install(|| self.stable_dt());
+        if !(dt.is_finite() && dt > 0.0) || dt < 1e-9 * reference_dt {
+            return Err(SolverError::Diverged {
+                t_s: self.t,
+                reason: format!("time step collapsed to {dt:e} s"),
+            });
+        }
+        let remaining = target - self.t;
+        if dt >= remaining {
+            pool.install(|| self.step(remaining));
+            self.t = target;
+        } else {
+            let dt = if dt > 0.5 * remaining {
+                0.5 * remaining
+            } else {
+                dt
+            };
+            pool.install(|| self.step(dt));
         }
         Ok(())
     }

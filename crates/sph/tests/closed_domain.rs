@@ -60,7 +60,7 @@ fn stoker_2d_channel_ratio_0_1() {
 /// At a depth ratio of 0.1 the bore compresses the particle lattice fourfold along the channel
 /// only; the particles re-order across it, and that motion breaks the mirror symmetry.
 #[test]
-#[ignore = "reached: max |vy| = 8e-2 sqrt(g h0) at the bore (bound 1e-3); the depth is within 1.04 % L1"]
+#[ignore = "reached: max |vy| = 6e-2 sqrt(g h0) at the bore (bound 1e-3); the depth is within 1.02 % L1"]
 fn stoker_2d_channel_ratio_0_1_cross_velocity() {
     stoker_2d(0.1, true);
 }
