@@ -303,15 +303,21 @@ impl Simulation {
         let h_max = p.max_smoothing_length;
         self.search_radius.truncate(n);
         self.search_radius.resize(n, 0.0);
-        for i in 0..n {
-            let rho = self.density[i];
-            let predicted = (rho + dt * self.drho_dt[i]).clamp(0.5 * rho, 2.0 * rho);
-            let h = smoothing_length_of(p, self.smoothing_constant[i], predicted)
-                .max(self.smoothing_length[i]);
-            self.search_radius[i] = 2.0 * (SEARCH_MARGIN * h).min(h_max);
-            // Warm start for Newton–Raphson.
-            self.density[i] = predicted;
-        }
+        let (drho_dt, constant, current_h) = (
+            &self.drho_dt,
+            &self.smoothing_constant,
+            &self.smoothing_length,
+        );
+        (&mut self.density[..n], &mut self.search_radius[..n])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, (rho, radius))| {
+                let predicted = (*rho + dt * drho_dt[i]).clamp(0.5 * *rho, 2.0 * *rho);
+                let h = smoothing_length_of(p, constant[i], predicted).max(current_h[i]);
+                *radius = 2.0 * (SEARCH_MARGIN * h).min(h_max);
+                // Warm start for Newton–Raphson.
+                *rho = predicted;
+            });
         self.truncate_ghosts();
         let cell_size = typical(&self.search_radius[..n]);
         // Sort the fluid particles along the cells so neighbours are close in memory.
@@ -352,8 +358,8 @@ impl Simulation {
     }
 
     fn permute(&mut self, order: &[u32]) {
-        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
-            let out: Vec<T> = order.iter().map(|&k| v[k as usize]).collect();
+        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
+            let out: Vec<T> = order.par_iter().map(|&k| v[k as usize]).collect();
             *v = out;
         }
         apply(&mut self.x, order);
@@ -478,11 +484,19 @@ impl Simulation {
             })
             .collect();
         let g = GRAVITY;
-        for (i, (rho, h, omega)) in results.into_iter().enumerate() {
-            self.density[i] = rho;
-            self.smoothing_length[i] = h;
-            self.pressure[i] = g / (2.0 * p.density_per_depth * omega);
-        }
+        let density_per_depth = p.density_per_depth;
+        (
+            &mut self.density[..n],
+            &mut self.smoothing_length[..n],
+            &mut self.pressure[..n],
+            &results[..],
+        )
+            .into_par_iter()
+            .for_each(|(rho, h, pressure, &(r, hh, omega))| {
+                *rho = r;
+                *h = hh;
+                *pressure = g / (2.0 * density_per_depth * omega);
+            });
         for k in 0..self.ghost_source.len() {
             let s = self.ghost_source[k] as usize;
             let gi = n + k;
