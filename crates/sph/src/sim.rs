@@ -8,7 +8,7 @@
 //! order, variable step. Friction is applied point-implicitly inside each half kick, so it can
 //! slow a particle to rest but never reverse it.
 
-use crate::bed::BedSurface;
+use crate::bed::{BedSample, BedSurface};
 use crate::kernel::CubicSpline;
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
@@ -75,6 +75,8 @@ pub struct Simulation {
     /// Bed elevation under each point (a ghost carries its source's, so the mirrored surface is
     /// level with the real one).
     bed_z: Vec<f64>,
+    /// The bed under each fluid particle (elevation, slope, curvature), sampled once per step.
+    bed_under: Vec<BedSample>,
     // Fluid particles only.
     pub(crate) vx: Vec<f64>,
     pub(crate) vy: Vec<f64>,
@@ -137,6 +139,7 @@ impl Simulation {
             velocity_gradient: vec![[0.0; 4]; n],
             search_radius: vec![0.0; n],
             bed_z: vec![0.0; n],
+            bed_under: vec![BedSample::default(); n],
             vx: seed.vx,
             vy: seed.vy,
             ax: vec![0.0; n],
@@ -381,11 +384,13 @@ impl Simulation {
         self.velocity_gradient.resize(self.n, [0.0; 4]);
         let bed = &self.bed;
         let (x, y) = (&self.x, &self.y);
-        self.bed_z.resize(self.n, 0.0);
-        self.bed_z
+        self.bed_under.resize(self.n, BedSample::default());
+        self.bed_under
             .par_iter_mut()
             .enumerate()
-            .for_each(|(i, z)| *z = bed.z(x[i], y[i]));
+            .for_each(|(i, b)| *b = bed.sample(x[i], y[i]));
+        self.bed_z.clear();
+        self.bed_z.extend(self.bed_under.iter().map(|b| b.z));
     }
 
     /// Mirror every particle near a wall. A ghost of j is needed by a particle i within
@@ -608,7 +613,7 @@ impl Simulation {
             &self.pressure,
             &self.velocity_gradient,
             &self.lists,
-            &self.bed,
+            &self.bed_under,
         );
         (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..])
             .into_par_iter()
@@ -672,7 +677,7 @@ impl Simulation {
                     dr += mass[j] * (du * dx + dv * dy) * fi;
                 }
 
-                let b = bed.sample(x[i], y[i]);
+                let b = &bed[i];
                 let (u, v) = (ux[i], uy[i]);
                 let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
                 let (sx, sy) = (bx / g, by / g);
