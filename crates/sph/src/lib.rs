@@ -4,6 +4,7 @@
 //! particles to `duration_s`, and reports through an [`Observer`] at every output time.
 
 mod bed;
+mod boundaries;
 mod kernel;
 mod neighbours;
 mod observe;
@@ -14,7 +15,7 @@ mod walls;
 pub use sim::{Simulation, GRAVITY, WATER_DENSITY};
 
 use floodsph_results::{GaugeSample, GaugeSeries, Grid, Summary, VolumeBalance};
-use floodsph_scenario::Prepared;
+use floodsph_scenario::{Boundary, Prepared};
 use std::ops::ControlFlow;
 use std::time::Instant;
 
@@ -162,7 +163,12 @@ pub fn run(
         particle_steps_per_s: particle_steps as f64 / wall_s.max(1e-9),
         particle_spacing_m: sim.params.spacing_m,
         threads: pool.current_num_threads(),
-        volume: VolumeBalance::new(initial_volume, 0.0, 0.0, sim.volume_m3()),
+        volume: VolumeBalance::new(
+            initial_volume,
+            sim.inflow_m3(),
+            sim.outflow_m3(),
+            sim.volume_m3(),
+        ),
     };
     Ok(RunOutput {
         summary,
@@ -175,12 +181,6 @@ pub fn run(
 /// (the service) refuse what it cannot before accepting it.
 pub fn check_supported(prepared: &Prepared) -> Result<(), SolverError> {
     let scenario = &prepared.scenario;
-    if !scenario.boundaries.is_empty() {
-        return Err(SolverError::Unsupported {
-            path: "boundaries[0]".into(),
-            what: "open boundaries".into(),
-        });
-    }
     if let Some(k) = scenario.gauges.iter().position(|g| g.segment.is_some()) {
         return Err(SolverError::Unsupported {
             path: format!("gauges[{k}]"),
@@ -216,7 +216,12 @@ impl Simulation {
         let spacing = setup::choose_spacing(prepared)?;
         let params = setup::params(prepared, spacing);
         let seed = setup::seed(prepared, &params);
-        if seed.x.is_empty() {
+        let water_can_enter = prepared
+            .scenario
+            .boundaries
+            .iter()
+            .any(|b| matches!(b, Boundary::Inflow { .. } | Boundary::Level { .. }));
+        if seed.x.is_empty() && !water_can_enter {
             return Err(SolverError::Setup(
                 "the initial water covers no part of the domain".into(),
             ));
@@ -247,7 +252,21 @@ impl Simulation {
         reference_dt: f64,
         pool: &rayon::ThreadPool,
     ) -> Result<(), SolverError> {
-        let dt = pool.install(|| self.stable_dt());
+        let h0 = self.params.smoothing_ratio * self.params.spacing_m;
+        let dt =
+            pool.install(|| self.stable_dt())
+                .min(self.open.max_dt(self.t, self.params.cfl, h0));
+        // Nothing moves and nothing enters: step to the target.
+        let dt = if dt.is_infinite() {
+            target - self.t
+        } else {
+            dt
+        };
+        let reference_dt = if reference_dt.is_finite() {
+            reference_dt
+        } else {
+            dt
+        };
         if !(dt.is_finite() && dt > 0.0) || dt < 1e-9 * reference_dt {
             return Err(SolverError::Diverged {
                 t_s: self.t,
@@ -267,6 +286,16 @@ impl Simulation {
             pool.install(|| self.step(dt));
         }
         Ok(())
+    }
+
+    /// Volume that entered through open boundaries so far (m³).
+    pub fn inflow_m3(&self) -> f64 {
+        self.open.inflow_m3()
+    }
+
+    /// Volume that left through open boundaries so far (m³).
+    pub fn outflow_m3(&self) -> f64 {
+        self.open.outflow_m3()
     }
 
     /// Steps taken so far.

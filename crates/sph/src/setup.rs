@@ -5,7 +5,7 @@ use crate::bed::BedSurface;
 use crate::sim::{Params, Seed, MAX_SMOOTHING_GROWTH, WATER_DENSITY};
 use crate::walls::Domain;
 use crate::SolverError;
-use floodsph_scenario::{Bed, Prepared, WaterRegion};
+use floodsph_scenario::{Bed, Boundary, Prepared, WaterRegion};
 
 /// Particles the engine aims for when it chooses the spacing itself.
 const DEFAULT_PARTICLES_2D: f64 = 20_000.0;
@@ -138,11 +138,22 @@ pub(crate) fn choose_spacing(prepared: &Prepared) -> Result<f64, SolverError> {
             }
         }
     }
-    if wet == 0 {
+    let water_can_enter = prepared
+        .scenario
+        .boundaries
+        .iter()
+        .any(|b| matches!(b, Boundary::Inflow { .. } | Boundary::Level { .. }));
+    if wet == 0 && !water_can_enter {
         return Err(SolverError::Setup(
             "the scenario has no initial water and no inflow: nothing to simulate".into(),
         ));
     }
+    // A dry start that fills from its boundaries: the particles aim at the whole domain.
+    let wet = if wet == 0 {
+        lattice.nx * lattice.ny
+    } else {
+        wet
+    };
     let cell = lattice.dx * lattice.dy;
     let spacing = if dim == 1 {
         wet as f64 * lattice.dx / DEFAULT_PARTICLES_1D

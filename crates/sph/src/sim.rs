@@ -9,9 +9,10 @@
 //! slow a particle to rest but never reverse it.
 
 use crate::bed::{BedSample, BedSurface};
+use crate::boundaries::{Emission, OpenBoundaries};
 use crate::kernel::CubicSpline;
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex};
-use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
+use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE, NO_LEVEL};
 use floodsph_scenario::{ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
 
@@ -53,6 +54,16 @@ pub struct Simulation {
     manning: ManningField,
     pub(crate) domain: Domain,
     walls: Walls,
+    /// The open boundaries and their volume books.
+    pub(crate) open: OpenBoundaries,
+    /// Stage of each level boundary at the time the forces are evaluated (NaN for others).
+    stage: Vec<f64>,
+    /// The open boundary each fluid particle left through in this step's drift.
+    pub(crate) exited: Vec<Option<u16>>,
+    /// The end of the run: inflow still owed then is emitted.
+    end_time_s: f64,
+    /// Identity of the next particle created.
+    next_id: u32,
     /// Number of fluid particles (the rest, up to `x.len()`, are ghosts).
     pub(crate) n: usize,
     // Every point, fluid then ghosts.
@@ -63,6 +74,8 @@ pub struct Simulation {
     uy: Vec<f64>,
     pub(crate) mass: Vec<f64>,
     pub(crate) density: Vec<f64>,
+    /// A ghost's density when set by a level boundary's stage (NaN: its source's).
+    ghost_density: Vec<f64>,
     pub(crate) smoothing_length: Vec<f64>,
     /// h^D ρ of each fluid particle, constant in time: h = (constant / ρ)^(1/D), so h follows
     /// the density from its initial value h0 = smoothing_ratio x spacing.
@@ -80,7 +93,7 @@ pub struct Simulation {
     // Fluid particles only.
     pub(crate) vx: Vec<f64>,
     pub(crate) vy: Vec<f64>,
-    ax: Vec<f64>,
+    pub(crate) ax: Vec<f64>,
     ay: Vec<f64>,
     drho_dt: Vec<f64>,
     /// Stable particle identity (its index at creation), carried through reordering.
@@ -114,7 +127,8 @@ impl Simulation {
         let dim = params.dim;
         let domain = Domain::of(&prepared.bed, dim);
         let h0 = params.smoothing_ratio * params.spacing_m;
-        let walls = Walls::of(&domain, 2.0 * h0 * SEARCH_MARGIN);
+        let open = OpenBoundaries::of(prepared, &domain, params.spacing_m);
+        let walls = Walls::of(&domain, 2.0 * h0 * SEARCH_MARGIN, &open.edges());
         let n = seed.x.len();
         let mut sim = Simulation {
             kernel: CubicSpline::new(dim),
@@ -122,6 +136,12 @@ impl Simulation {
             manning: prepared.manning.clone(),
             domain,
             walls,
+            stage: open.stages(0.0),
+            open,
+            exited: vec![None; n],
+            end_time_s: prepared.scenario.duration_s,
+            next_id: n as u32,
+            ghost_density: Vec::new(),
             n,
             ux: seed.vx.clone(),
             uy: seed.vy.clone(),
@@ -217,6 +237,9 @@ impl Simulation {
         let half = 0.5 * dt;
         self.kick(half);
         self.drift(dt);
+        let (t0, t1) = (self.t, self.t + dt);
+        self.apply_open_boundaries(t0, t1, t1 >= self.end_time_s * (1.0 - 1e-12));
+        self.stage = self.open.stages(t1);
         // Forces at the end of the step use the velocity predicted with the old acceleration.
         self.predict_velocity(half);
         self.evaluate(dt);
@@ -266,19 +289,28 @@ impl Simulation {
         self.y.truncate(n);
         let walls = &self.walls;
         let domain = &self.domain;
+        self.exited.clear();
+        self.exited.resize(n, None);
         let reflected: u64 = (
             &mut self.x[..],
             &mut self.y[..],
             &mut self.vx[..],
             &mut self.vy[..],
+            &mut self.exited[..],
         )
             .into_par_iter()
-            .map(|(x, y, vx, vy)| {
+            .map(|(x, y, vx, vy, exited)| {
                 let (x1, y1) = (*x + dt * *vx, *y + dt * *vy);
-                let (x2, y2, vx2, vy2) = walls.constrain(*x, *y, x1, y1, *vx, *vy);
+                let moved = walls.constrain(*x, *y, x1, y1, *vx, *vy);
+                let (x2, y2) = (moved.x, moved.y);
                 let mut hit = (x2, y2) != (x1, y1);
-                if domain.contains(x2, y2) {
-                    (*x, *y, *vx, *vy) = (x2, y2, vx2, vy2);
+                if moved.exit.is_some() {
+                    // Left through an open boundary: removed and booked before the forces.
+                    (*x, *y) = (x2, y2);
+                    *exited = moved.exit;
+                    hit = false;
+                } else if domain.contains(x2, y2) {
+                    (*x, *y, *vx, *vy) = (x2, y2, moved.vx, moved.vy);
                 } else {
                     // Numerically on the wrong side of a wall: stay, and stop.
                     (*vx, *vy) = (0.0, 0.0);
@@ -335,8 +367,9 @@ impl Simulation {
             .build(&self.cells, &self.x, &self.y, &self.search_radius, n);
     }
 
-    fn truncate_ghosts(&mut self) {
+    pub(crate) fn truncate_ghosts(&mut self) {
         let n = self.n;
+        self.ghost_density.clear();
         for v in [
             &mut self.x,
             &mut self.y,
@@ -393,6 +426,74 @@ impl Simulation {
         self.bed_z.extend(self.bed_under.iter().map(|b| b.z));
     }
 
+    /// Keep the fluid particles with `keep[i]` (ghosts must have been truncated).
+    pub(crate) fn retain_particles(&mut self, keep: &[bool]) {
+        fn retain<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut k = 0;
+            v.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
+        }
+        debug_assert_eq!(self.x.len(), self.n);
+        retain(&mut self.x, keep);
+        retain(&mut self.y, keep);
+        retain(&mut self.ux, keep);
+        retain(&mut self.uy, keep);
+        retain(&mut self.vx, keep);
+        retain(&mut self.vy, keep);
+        retain(&mut self.mass, keep);
+        retain(&mut self.density, keep);
+        retain(&mut self.smoothing_length, keep);
+        retain(&mut self.smoothing_constant, keep);
+        retain(&mut self.pressure, keep);
+        retain(&mut self.velocity_gradient, keep);
+        retain(&mut self.search_radius, keep);
+        retain(&mut self.bed_z, keep);
+        retain(&mut self.bed_under, keep);
+        retain(&mut self.ax, keep);
+        retain(&mut self.ay, keep);
+        retain(&mut self.drho_dt, keep);
+        retain(&mut self.id, keep);
+        retain(&mut self.exited, keep);
+        self.n = self.x.len();
+    }
+
+    /// Append new fluid particles (ghosts must have been truncated). Their smoothing length
+    /// follows h = smoothing_ratio (m / ρ)^(1/D), as the initial lattice's does.
+    pub(crate) fn append_particles(&mut self, e: Emission) {
+        let dim = self.params.dim as i32;
+        let ratio = self.params.smoothing_ratio;
+        for k in 0..e.x.len() {
+            let (m, rho) = (e.mass[k], e.density[k]);
+            let constant = ratio.powi(dim) * m;
+            self.x.push(e.x[k]);
+            self.y.push(e.y[k]);
+            self.ux.push(e.vx[k]);
+            self.uy.push(e.vy[k]);
+            self.vx.push(e.vx[k]);
+            self.vy.push(e.vy[k]);
+            self.mass.push(m);
+            self.density.push(rho);
+            self.smoothing_length
+                .push(smoothing_length_of(&self.params, constant, rho));
+            self.smoothing_constant.push(constant);
+            self.pressure.push(0.0);
+            self.velocity_gradient.push([0.0; 4]);
+            self.search_radius.push(0.0);
+            let b = self.bed.sample(e.x[k], e.y[k]);
+            self.bed_z.push(b.z);
+            self.bed_under.push(b);
+            self.ax.push(0.0);
+            self.ay.push(0.0);
+            self.drho_dt.push(0.0);
+            self.id.push(self.next_id);
+            self.next_id += 1;
+            self.exited.push(None);
+        }
+        self.n = self.x.len();
+    }
+
     /// Mirror every particle near a wall. A ghost of j is needed by a particle i within
     /// 2 max(H_i, H_j) of it, and i is at least as far from the ghost as j is from the wall.
     fn add_ghosts(&mut self) {
@@ -403,24 +504,39 @@ impl Simulation {
         let ghosts: Vec<(u32, Mirror)> = (0..n)
             .into_par_iter()
             .flat_map_iter(|i| {
-                let mut mirrors = [Mirror {
-                    m: [0.0; 4],
-                    t: [0.0; 2],
-                }; MAX_GHOSTS_PER_PARTICLE];
+                let mut mirrors = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
                 let k = walls.ghosts(x[i], y[i], reach, &mut mirrors);
                 (0..k).map(move |g| (i as u32, mirrors[g]))
             })
             .collect();
+        let dpd = self.params.density_per_depth;
         for (src, mirror) in ghosts {
             let s = src as usize;
+            // Across a level boundary the ghost stands at the stage (and is absent where the
+            // stage is below the bed).
+            let density = if mirror.level != NO_LEVEL {
+                let depth = self.stage[mirror.level as usize] - self.bed_z[s];
+                if depth <= 0.0 {
+                    continue;
+                }
+                dpd * depth
+            } else {
+                f64::NAN
+            };
             let (gx, gy) = mirror.point(self.x[s], self.y[s]);
             let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
             self.x.push(gx);
             self.y.push(gy);
             self.ux.push(gu);
             self.uy.push(gv);
-            self.mass.push(self.mass[s]);
-            self.density.push(self.density[s]);
+            self.ghost_density.push(density);
+            if density.is_nan() {
+                self.mass.push(self.mass[s]);
+                self.density.push(self.density[s]);
+            } else {
+                self.mass.push(self.mass[s] * density / self.density[s]);
+                self.density.push(density);
+            }
             self.smoothing_length.push(self.smoothing_length[s]);
             self.pressure.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
@@ -505,10 +621,16 @@ impl Simulation {
         for k in 0..self.ghost_source.len() {
             let s = self.ghost_source[k] as usize;
             let gi = n + k;
-            self.density[gi] = self.density[s];
+            let fixed = self.ghost_density[k];
+            if fixed.is_nan() {
+                self.density[gi] = self.density[s];
+                self.mass[gi] = self.mass[s];
+            } else {
+                self.density[gi] = fixed;
+                self.mass[gi] = self.mass[s] * fixed / self.density[s];
+            }
             self.smoothing_length[gi] = self.smoothing_length[s];
             self.pressure[gi] = self.pressure[s];
-            self.mass[gi] = self.mass[s];
         }
     }
 

@@ -13,38 +13,74 @@ pub struct Mirror {
     /// Row-major 2 x 2 orthogonal matrix.
     pub m: [f64; 4],
     pub t: [f64; 2],
+    /// What happens to a vector (velocity): `m` across a wall (the normal component reverses),
+    /// the identity across an open boundary (the flow continues through it).
+    pub v: [f64; 4],
+    /// The level boundary whose stage sets the ghost's depth, or [`NO_LEVEL`].
+    pub level: u16,
+}
+
+/// [`Mirror::level`] of a ghost whose depth is its source's.
+pub const NO_LEVEL: u16 = u16::MAX;
+
+const IDENTITY: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
+
+fn compose(a: &[f64; 4], b: &[f64; 4]) -> [f64; 4] {
+    [
+        a[0] * b[0] + a[1] * b[2],
+        a[0] * b[1] + a[1] * b[3],
+        a[2] * b[0] + a[3] * b[2],
+        a[2] * b[1] + a[3] * b[3],
+    ]
 }
 
 impl Mirror {
-    fn across(normal: [f64; 2], point: [f64; 2]) -> Mirror {
+    pub(crate) fn across(normal: [f64; 2], point: [f64; 2]) -> Mirror {
         let [nx, ny] = normal;
         let an = point[0] * nx + point[1] * ny;
+        let m = [
+            1.0 - 2.0 * nx * nx,
+            -2.0 * nx * ny,
+            -2.0 * nx * ny,
+            1.0 - 2.0 * ny * ny,
+        ];
         Mirror {
-            m: [
-                1.0 - 2.0 * nx * nx,
-                -2.0 * nx * ny,
-                -2.0 * nx * ny,
-                1.0 - 2.0 * ny * ny,
-            ],
+            m,
             t: [2.0 * an * nx, 2.0 * an * ny],
+            v: m,
+            level: NO_LEVEL,
         }
+    }
+
+    /// The mirror across an edge with rule `rule` of boundary `boundary`.
+    fn of_edge(normal: [f64; 2], point: [f64; 2], rule: EdgeRule, boundary: u16) -> Mirror {
+        let mut mirror = Mirror::across(normal, point);
+        match rule {
+            EdgeRule::Wall => {}
+            EdgeRule::Inflow | EdgeRule::Transmissive => mirror.v = IDENTITY,
+            EdgeRule::Level => {
+                mirror.v = IDENTITY;
+                mirror.level = boundary;
+            }
+        }
+        mirror
     }
 
     /// `self` after `first`.
     fn after(&self, first: &Mirror) -> Mirror {
         let a = &self.m;
-        let b = &first.m;
         Mirror {
-            m: [
-                a[0] * b[0] + a[1] * b[2],
-                a[0] * b[1] + a[1] * b[3],
-                a[2] * b[0] + a[3] * b[2],
-                a[2] * b[1] + a[3] * b[3],
-            ],
+            m: compose(a, &first.m),
             t: [
                 a[0] * first.t[0] + a[1] * first.t[1] + self.t[0],
                 a[2] * first.t[0] + a[3] * first.t[1] + self.t[1],
             ],
+            v: compose(&self.v, &first.v),
+            level: if self.level != NO_LEVEL {
+                self.level
+            } else {
+                first.level
+            },
         }
     }
 
@@ -56,22 +92,17 @@ impl Mirror {
         )
     }
 
+    /// The ghost's velocity for a source velocity (x, y).
     #[inline]
     pub fn vector(&self, x: f64, y: f64) -> (f64, f64) {
-        (self.m[0] * x + self.m[1] * y, self.m[2] * x + self.m[3] * y)
+        (self.v[0] * x + self.v[1] * y, self.v[2] * x + self.v[3] * y)
     }
 
-    /// A velocity gradient G (row-major, G[a][b] = ∂v_a/∂x_b) seen from the mirror: M G Mᵀ.
+    /// A velocity gradient G (row-major, G[a][b] = ∂v_a/∂x_b) seen from the mirror: V G Mᵀ.
     #[inline]
     pub fn gradient(&self, g: [f64; 4]) -> [f64; 4] {
         let m = &self.m;
-        // mg = M G
-        let mg = [
-            m[0] * g[0] + m[1] * g[2],
-            m[0] * g[1] + m[1] * g[3],
-            m[2] * g[0] + m[3] * g[2],
-            m[2] * g[1] + m[3] * g[3],
-        ];
+        let mg = compose(&self.v, &g);
         [
             mg[0] * m[0] + mg[1] * m[1],
             mg[0] * m[2] + mg[1] * m[3],
@@ -81,12 +112,38 @@ impl Mirror {
     }
 }
 
+/// What an edge of the domain does to particles and ghosts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EdgeRule {
+    /// Closed: ghosts reverse the normal velocity; a crossing step is reflected. (Outflow
+    /// boundaries are walls drained by a sink.)
+    Wall,
+    /// Water enters here: ghosts continue the flow, a step back across it is reflected.
+    Inflow,
+    /// Free outflow: ghosts continue the flow, a particle that crosses leaves the domain.
+    Transmissive,
+    /// A stage boundary: as transmissive, with the ghosts' depth set by the stage.
+    Level,
+}
+
+/// The part of the domain's edge that an open boundary covers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OpenEdge {
+    /// 2D: the segment; 1D: `a[0]` is the end of the channel.
+    pub a: [f64; 2],
+    pub b: [f64; 2],
+    pub boundary: u16,
+    pub rule: EdgeRule,
+}
+
 /// A wall segment from `a` to `b` with the fluid on the side of `normal`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Segment {
     a: [f64; 2],
     b: [f64; 2],
     normal: [f64; 2],
+    rule: EdgeRule,
+    boundary: u16,
 }
 
 impl Segment {
@@ -106,8 +163,13 @@ impl Segment {
 /// The walls of a domain.
 #[derive(Debug, Clone)]
 pub enum Walls {
-    /// A 1D channel from `xmin` to `xmax`.
-    Channel { xmin: f64, xmax: f64 },
+    /// A 1D channel from `xmin` to `xmax`; each end a wall or an open boundary.
+    Channel {
+        xmin: f64,
+        xmax: f64,
+        /// (rule, boundary) at xmin and at xmax.
+        ends: [(EdgeRule, u16); 2],
+    },
     /// Plan view: wall segments binned on a coarse grid for lookup.
     Plan(PlanWalls),
 }
@@ -198,17 +260,60 @@ impl Domain {
     }
 }
 
+/// The end of a step after the walls had their say.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Moved {
+    pub x: f64,
+    pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    /// The open boundary the particle left the domain through.
+    pub exit: Option<u16>,
+}
+
+impl Moved {
+    fn inside(x: f64, y: f64, vx: f64, vy: f64) -> Moved {
+        Moved {
+            x,
+            y,
+            vx,
+            vy,
+            exit: None,
+        }
+    }
+    fn exit(x: f64, y: f64, vx: f64, vy: f64, boundary: u16) -> Moved {
+        Moved {
+            x,
+            y,
+            vx,
+            vy,
+            exit: Some(boundary),
+        }
+    }
+}
+
 /// Most ghosts one particle can need (two walls and their corner, with room to spare).
 pub const MAX_GHOSTS_PER_PARTICLE: usize = 8;
 
 impl Walls {
-    pub fn of(domain: &Domain, typical_radius: f64) -> Walls {
+    /// The walls of `domain`, with the parts of its edge under `open` given their rules.
+    pub fn of(domain: &Domain, typical_radius: f64, open: &[OpenEdge]) -> Walls {
         let segments = match domain {
             Domain::Interval { xmin, xmax } => {
+                let mut ends = [(EdgeRule::Wall, 0u16); 2];
+                for e in open {
+                    let k = if (e.a[0] - xmin).abs() <= (e.a[0] - xmax).abs() {
+                        0
+                    } else {
+                        1
+                    };
+                    ends[k] = (e.rule, e.boundary);
+                }
                 return Walls::Channel {
                     xmin: *xmin,
                     xmax: *xmax,
-                }
+                    ends,
+                };
             }
             Domain::Rectangle {
                 xmin,
@@ -220,25 +325,38 @@ impl Walls {
                     a: [*xmin, *ymin],
                     b: [*xmax, *ymin],
                     normal: [0.0, 1.0],
+                    rule: EdgeRule::Wall,
+                    boundary: 0,
                 },
                 Segment {
                     a: [*xmax, *ymin],
                     b: [*xmax, *ymax],
                     normal: [-1.0, 0.0],
+                    rule: EdgeRule::Wall,
+                    boundary: 0,
                 },
                 Segment {
                     a: [*xmax, *ymax],
                     b: [*xmin, *ymax],
                     normal: [0.0, -1.0],
+                    rule: EdgeRule::Wall,
+                    boundary: 0,
                 },
                 Segment {
                     a: [*xmin, *ymax],
                     b: [*xmin, *ymin],
                     normal: [1.0, 0.0],
+                    rule: EdgeRule::Wall,
+                    boundary: 0,
                 },
             ],
             Domain::Cells(g) => grid_walls(g),
         };
+        let piece = match domain {
+            Domain::Cells(g) => g.cell_size,
+            _ => f64::INFINITY,
+        };
+        let segments = split_open(segments, open, piece);
         let [xmin, ymin, xmax, ymax] = domain.bounds();
         let extent = (xmax - xmin).max(ymax - ymin);
         let bin_size = typical_radius.max(extent / 1024.0).max(1e-9);
@@ -284,14 +402,14 @@ impl Walls {
         out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
     ) -> usize {
         match self {
-            Walls::Channel { xmin, xmax } => {
+            Walls::Channel { xmin, xmax, ends } => {
                 let mut n = 0;
                 if x - xmin < radius {
-                    out[n] = Mirror::across([1.0, 0.0], [*xmin, 0.0]);
+                    out[n] = Mirror::of_edge([1.0, 0.0], [*xmin, 0.0], ends[0].0, ends[0].1);
                     n += 1;
                 }
                 if xmax - x < radius {
-                    out[n] = Mirror::across([-1.0, 0.0], [*xmax, 0.0]);
+                    out[n] = Mirror::of_edge([-1.0, 0.0], [*xmax, 0.0], ends[1].0, ends[1].1);
                     n += 1;
                 }
                 n
@@ -300,25 +418,27 @@ impl Walls {
         }
     }
 
-    /// Keep a step from `(x0, y0)` to `(x1, y1)` inside: a crossing is reflected at the wall
-    /// together with the velocity's normal component. Returns the end point and velocity.
-    pub fn constrain(
-        &self,
-        x0: f64,
-        y0: f64,
-        x1: f64,
-        y1: f64,
-        vx: f64,
-        vy: f64,
-    ) -> (f64, f64, f64, f64) {
+    /// Keep a step from `(x0, y0)` to `(x1, y1)` inside: a crossing of a wall is reflected at
+    /// it together with the velocity's normal component; a crossing of a transmissive or level
+    /// edge lets the particle leave (`exit`).
+    pub fn constrain(&self, x0: f64, y0: f64, x1: f64, y1: f64, vx: f64, vy: f64) -> Moved {
         match self {
-            Walls::Channel { xmin, xmax } => {
+            Walls::Channel { xmin, xmax, ends } => {
                 let (mut x, mut v) = (x1, vx);
+                let leaves = |end: (EdgeRule, u16)| {
+                    matches!(end.0, EdgeRule::Transmissive | EdgeRule::Level).then_some(end.1)
+                };
                 for _ in 0..4 {
                     if x < *xmin {
+                        if let Some(b) = leaves(ends[0]) {
+                            return Moved::exit(x, y1, vx, vy, b);
+                        }
                         x = 2.0 * xmin - x;
                         v = v.abs();
                     } else if x > *xmax {
+                        if let Some(b) = leaves(ends[1]) {
+                            return Moved::exit(x, y1, vx, vy, b);
+                        }
                         x = 2.0 * xmax - x;
                         v = -v.abs();
                     } else {
@@ -326,9 +446,9 @@ impl Walls {
                     }
                 }
                 if x < *xmin || x > *xmax {
-                    (x0, y0, 0.0, vy)
+                    Moved::inside(x0, y0, 0.0, vy)
                 } else {
-                    (x, y1, v, vy)
+                    Moved::inside(x, y1, v, vy)
                 }
             }
             Walls::Plan(w) => w.constrain(x0, y0, x1, y1, vx, vy),
@@ -394,7 +514,7 @@ impl PlanWalls {
         let mut n = 0;
         for &k in &walls[..n_walls] {
             let s = &self.segments[k];
-            out[n] = Mirror::across(s.normal, s.a);
+            out[n] = Mirror::of_edge(s.normal, s.a, s.rule, s.boundary);
             n += 1;
         }
         // Corners: the ghost of the ghost for every pair of walls that are not parallel.
@@ -411,15 +531,7 @@ impl PlanWalls {
         n
     }
 
-    fn constrain(
-        &self,
-        x0: f64,
-        y0: f64,
-        x1: f64,
-        y1: f64,
-        vx: f64,
-        vy: f64,
-    ) -> (f64, f64, f64, f64) {
+    fn constrain(&self, x0: f64, y0: f64, x1: f64, y1: f64, vx: f64, vy: f64) -> Moved {
         let (mut sx, mut sy) = (x0, y0);
         let (mut ex, mut ey) = (x1, y1);
         let (mut ux, mut uy) = (vx, vy);
@@ -444,9 +556,12 @@ impl PlanWalls {
                 }
             });
             let Some((frac, k)) = first else {
-                return (ex, ey, ux, uy);
+                return Moved::inside(ex, ey, ux, uy);
             };
             let s = &self.segments[k];
+            if matches!(s.rule, EdgeRule::Transmissive | EdgeRule::Level) {
+                return Moved::exit(ex, ey, ux, uy, s.boundary);
+            }
             let (px, py) = (sx + frac * (ex - sx), sy + frac * (ey - sy));
             let (d1, _) = s.project(ex, ey);
             ex -= 2.0 * d1 * s.normal[0];
@@ -461,8 +576,103 @@ impl PlanWalls {
             last = Some(k);
         }
         // Still crossing after several reflections (a needle of a domain): stay put.
-        (x0, y0, 0.0, 0.0)
+        Moved::inside(x0, y0, 0.0, 0.0)
     }
+}
+
+/// Split the wall segments where open boundaries cover them, giving those pieces the
+/// boundary's rule. A piece is covered when it lies on the boundary's segment (collinear
+/// within a tolerance), or, for a boundary drawn diagonally across a staircase of grid cells,
+/// when its cell-long pieces lie within a cell of it.
+fn split_open(segments: Vec<Segment>, open: &[OpenEdge], cell: f64) -> Vec<Segment> {
+    if open.is_empty() {
+        return segments;
+    }
+    let mut out = Vec::with_capacity(segments.len() + 2 * open.len());
+    for s in segments {
+        let len = s.length();
+        // Cut points as fractions of s, with the rule after each cut.
+        let pieces = if cell.is_finite() {
+            ((len / cell).round() as usize).max(1)
+        } else {
+            1
+        };
+        let mut cuts: Vec<(f64, EdgeRule, u16)> = Vec::new();
+        let rule_at = |f: f64| -> (EdgeRule, u16) {
+            let p = [
+                s.a[0] + f * (s.b[0] - s.a[0]),
+                s.a[1] + f * (s.b[1] - s.a[1]),
+            ];
+            for e in open {
+                let tol = if cell.is_finite() {
+                    cell
+                } else {
+                    1e-9 * len.max(1.0)
+                };
+                if distance_to_segment(p, e.a, e.b) <= tol {
+                    return (e.rule, e.boundary);
+                }
+            }
+            (EdgeRule::Wall, 0)
+        };
+        // Exact cuts where a collinear boundary's ends project onto s.
+        let mut fractions: Vec<f64> = vec![0.0];
+        for e in open {
+            let collinear = [e.a, e.b].iter().all(|p| {
+                let (d, _) = s.project(p[0], p[1]);
+                d.abs() <= 1e-9 * len.max(1.0)
+            });
+            if collinear {
+                for p in [e.a, e.b] {
+                    let (_, f) = s.project(p[0], p[1]);
+                    if f > 0.0 && f < 1.0 {
+                        fractions.push(f);
+                    }
+                }
+            }
+        }
+        for k in 1..pieces {
+            fractions.push(k as f64 / pieces as f64);
+        }
+        fractions.sort_by(f64::total_cmp);
+        fractions.dedup_by(|a, b| (*a - *b).abs() < 1e-12);
+        fractions.push(1.0);
+        for w in fractions.windows(2) {
+            let (rule, boundary) = rule_at(0.5 * (w[0] + w[1]));
+            match cuts.last() {
+                Some(&(_, r, b)) if r == rule && b == boundary => {}
+                _ => cuts.push((w[0], rule, boundary)),
+            }
+        }
+        for (k, &(f0, rule, boundary)) in cuts.iter().enumerate() {
+            let f1 = cuts.get(k + 1).map_or(1.0, |c| c.0);
+            let at = |f: f64| {
+                [
+                    s.a[0] + f * (s.b[0] - s.a[0]),
+                    s.a[1] + f * (s.b[1] - s.a[1]),
+                ]
+            };
+            out.push(Segment {
+                a: at(f0),
+                b: at(f1),
+                normal: s.normal,
+                rule,
+                boundary,
+            });
+        }
+    }
+    out
+}
+
+fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = tx * tx + ty * ty;
+    let f = if len2 > 0.0 {
+        (((p[0] - a[0]) * tx + (p[1] - a[1]) * ty) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((p[0] - a[0] - f * tx).powi(2) + (p[1] - a[1] - f * ty).powi(2)).sqrt()
 }
 
 /// Wall segments along the edges between cells inside the domain and cells outside it (or the
@@ -495,6 +705,8 @@ fn grid_walls(g: &Grid) -> Vec<Segment> {
                             a: [xa, y],
                             b: [xb, y],
                             normal,
+                            rule: EdgeRule::Wall,
+                            boundary: 0,
                         });
                         run = None;
                     }
@@ -520,6 +732,8 @@ fn grid_walls(g: &Grid) -> Vec<Segment> {
                             a: [x, ya],
                             b: [x, yb],
                             normal,
+                            rule: EdgeRule::Wall,
+                            boundary: 0,
                         });
                         run = None;
                     }
@@ -544,6 +758,7 @@ mod tests {
                 ymax: 5.0,
             },
             1.0,
+            &[],
         )
     }
 
@@ -565,12 +780,12 @@ mod tests {
 
     #[test]
     fn crossing_step_is_reflected() {
-        let (x, y, vx, vy) = rect().constrain(9.9, 2.0, 10.3, 2.1, 4.0, 1.0);
-        assert!((x - 9.7).abs() < 1e-12 && (y - 2.1).abs() < 1e-12);
-        assert_eq!((vx, vy), (-4.0, 1.0));
+        let m = rect().constrain(9.9, 2.0, 10.3, 2.1, 4.0, 1.0);
+        assert!((m.x - 9.7).abs() < 1e-12 && (m.y - 2.1).abs() < 1e-12);
+        assert_eq!((m.vx, m.vy, m.exit), (-4.0, 1.0, None));
         // Through a corner: both components reflect.
-        let (x, y, _, _) = rect().constrain(9.9, 4.9, 10.2, 5.3, 3.0, 4.0);
-        assert!(x <= 10.0 && y <= 5.0, "{x} {y}");
+        let m = rect().constrain(9.9, 4.9, 10.2, 5.3, 3.0, 4.0);
+        assert!(m.x <= 10.0 && m.y <= 5.0, "{m:?}");
     }
 
     #[test]
@@ -589,9 +804,54 @@ mod tests {
         let segs = grid_walls(&g);
         // Outer boundary: 4 straight walls; the hole: 4 walls.
         assert_eq!(segs.len(), 8, "{segs:?}");
-        let w = Walls::of(&Domain::Cells(g), 1.0);
-        let (x, y, _, _) = w.constrain(0.5, 1.5, 1.2, 1.5, 1.0, 0.0);
-        assert!((x - 0.8).abs() < 1e-12 && y == 1.5);
+        let w = Walls::of(&Domain::Cells(g), 1.0, &[]);
+        let m = w.constrain(0.5, 1.5, 1.2, 1.5, 1.0, 0.0);
+        assert!((m.x - 0.8).abs() < 1e-12 && m.y == 1.5);
+    }
+
+    #[test]
+    fn open_edges_split_the_walls_and_let_particles_leave() {
+        // A free boundary on the east side from y = 1 to y = 3, an inflow on the west side.
+        let open = [
+            OpenEdge {
+                a: [10.0, 1.0],
+                b: [10.0, 3.0],
+                boundary: 0,
+                rule: EdgeRule::Transmissive,
+            },
+            OpenEdge {
+                a: [0.0, 0.0],
+                b: [0.0, 5.0],
+                boundary: 1,
+                rule: EdgeRule::Inflow,
+            },
+        ];
+        let domain = Domain::Rectangle {
+            xmin: 0.0,
+            ymin: 0.0,
+            xmax: 10.0,
+            ymax: 5.0,
+        };
+        let w = Walls::of(&domain, 1.0, &open);
+        // Through the free part: leaves.
+        let m = w.constrain(9.9, 2.0, 10.3, 2.1, 4.0, 1.0);
+        assert_eq!(m.exit, Some(0));
+        // Through the wall above it: reflected.
+        let m = w.constrain(9.9, 4.0, 10.3, 4.1, 4.0, 1.0);
+        assert_eq!(m.exit, None);
+        assert!(m.x < 10.0);
+        // Back through the inflow: reflected.
+        let m = w.constrain(0.1, 2.0, -0.2, 2.0, -3.0, 0.0);
+        assert!(m.exit.is_none() && m.x > 0.0 && m.vx > 0.0);
+        // Ghosts: across the free edge the velocity continues; across a wall it reverses.
+        let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
+        let n = w.ghosts(9.8, 2.0, 1.0, &mut out);
+        assert_eq!(n, 1);
+        assert_eq!(out[0].vector(1.0, 0.5), (1.0, 0.5));
+        assert_eq!(out[0].point(9.8, 2.0), (10.2, 2.0));
+        let n = w.ghosts(9.8, 4.5, 1.0, &mut out);
+        assert_eq!(n, 3);
+        assert_eq!(out[0].vector(1.0, 0.5).0, -1.0);
     }
 
     #[test]

@@ -1,0 +1,617 @@
+//! Open boundaries: `inflow`, `outflow`, `level` and `free` segments of the domain's edge.
+//!
+//! Every open boundary books the volume it passes, so the volume balance closes to round-off:
+//! - **inflow**: the volume owed to the domain, ∫Q dt, is carried in an accumulator from step to
+//!   step; whenever it holds a row's worth (inflow depth x spacing x segment length) a row of
+//!   particles is emitted just inside the segment, moving inward at Q / (depth x length). What is
+//!   left when the hydrograph falls to zero (or the run ends) goes in as one last, thinner row,
+//!   so the volume that entered is ∫Q dt whatever the hydrograph's steepness or the spacing.
+//!   Without a user velocity the depth is Manning's normal depth at the local bed slope (the
+//!   critical depth where the bed is flat or rises, or frictionless).
+//! - **outflow**: a wall drained by a sink: ∫Q dt is owed out, and the particles nearest the
+//!   segment are removed while the debt covers at least half of each.
+//! - **free**: ghosts continue the flow across the segment (zero gradient); a particle that
+//!   crosses leaves.
+//! - **level**: as free, with the ghosts' depth set by the stage; where the stage stands above the
+//!   water inside, water enters at the discharge the characteristic relation gives
+//!   (u_B = u_I + 2(√(g d_B) − √(g d_I)); onto a dry bed the dam-break state at the gate,
+//!   d = 4/9 d_B, u = 2/3 √(g d_B)), emitted as for an inflow.
+
+use crate::sim::{Simulation, GRAVITY, WATER_DENSITY};
+use crate::walls::{Domain, EdgeRule, OpenEdge};
+use floodsph_scenario::{series_at, series_integral, Boundary, Prepared, Series, ValueOrSeries};
+
+/// At most this many rows are emitted at one boundary in one step (the step is limited so that
+/// one suffices; this only guards a hydrograph that jumps).
+const MAX_ROWS_PER_STEP: usize = 8;
+
+#[derive(Debug, Clone)]
+enum Kind {
+    Inflow {
+        discharge: Series,
+        velocity: Option<ValueOrSeries>,
+        /// Rows are never thinner than this (a quarter of the inflow depth at peak discharge),
+        /// so a rising or falling hydrograph does not emit a cloud of very light particles.
+        min_row_depth: f64,
+    },
+    Outflow {
+        discharge: Series,
+    },
+    Level {
+        level: Series,
+    },
+    Free,
+}
+
+/// One open boundary and its books.
+#[derive(Debug, Clone)]
+pub(crate) struct OpenBoundary {
+    kind: Kind,
+    a: [f64; 2],
+    b: [f64; 2],
+    /// Unit normal into the domain.
+    inward: [f64; 2],
+    /// The segment's length (1D: the channel width, so that Q / length is per unit width).
+    width: f64,
+    /// Where the particles of an emitted row go, on the segment (those inside the domain).
+    row: Vec<[f64; 2]>,
+    /// Mean bed elevation under the row.
+    bed_z: f64,
+    /// Downhill slope of the bed into the domain.
+    bed_slope: f64,
+    manning: f64,
+    /// Volume owed: into the domain (inflow, level) or out of it (outflow).
+    pending_m3: f64,
+    pub(crate) inflow_m3: f64,
+    pub(crate) outflow_m3: f64,
+}
+
+/// All open boundaries of a run, in the scenario's order.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct OpenBoundaries {
+    pub(crate) list: Vec<OpenBoundary>,
+    spacing: f64,
+    dim: u8,
+}
+
+/// A row of particles to append.
+pub(crate) struct Emission {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub density: Vec<f64>,
+}
+
+impl OpenBoundaries {
+    pub(crate) fn of(prepared: &Prepared, domain: &Domain, spacing: f64) -> OpenBoundaries {
+        let s = &prepared.scenario;
+        let dim = s.dimensions;
+        let bed = crate::bed::BedSurface::new(&prepared.bed);
+        let list = s
+            .boundaries
+            .iter()
+            .map(|boundary| {
+                let (a, b, inward, width, row) = if dim == 1 {
+                    let x = boundary.x().unwrap_or(0.0);
+                    let [xmin, _, xmax, _] = domain.bounds();
+                    let inward = if (x - xmin).abs() <= (x - xmax).abs() {
+                        [1.0, 0.0]
+                    } else {
+                        [-1.0, 0.0]
+                    };
+                    let end = if inward[0] > 0.0 { xmin } else { xmax };
+                    (
+                        [end, 0.0],
+                        [end, 0.0],
+                        inward,
+                        prepared.channel_width_m,
+                        vec![[end, 0.0]],
+                    )
+                } else {
+                    let [a, b] = boundary.segment().copied().unwrap_or([[0.0; 2]; 2]);
+                    let inward = inward_normal(domain, a, b, spacing);
+                    let length = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                    let k = ((length / spacing).round() as usize).max(1);
+                    let row: Vec<[f64; 2]> = (0..k)
+                        .map(|j| {
+                            let f = (j as f64 + 0.5) / k as f64;
+                            [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+                        })
+                        .filter(|p| {
+                            domain.contains(
+                                p[0] + 0.5 * spacing * inward[0],
+                                p[1] + 0.5 * spacing * inward[1],
+                            )
+                        })
+                        .collect();
+                    (a, b, inward, length, row)
+                };
+                let inside = |p: &[f64; 2], d: f64| [p[0] + d * inward[0], p[1] + d * inward[1]];
+                let mean = |d: f64| {
+                    row.iter()
+                        .map(|p| {
+                            let q = inside(p, d);
+                            bed.z(q[0], q[1])
+                        })
+                        .sum::<f64>()
+                        / row.len().max(1) as f64
+                };
+                let bed_z = mean(0.5 * spacing);
+                let bed_slope = (mean(0.5 * spacing) - mean(2.5 * spacing)) / (2.0 * spacing);
+                let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+                let manning = prepared.manning.at(
+                    mid[0] + 0.5 * spacing * inward[0],
+                    mid[1] + 0.5 * spacing * inward[1],
+                );
+                let kind = match boundary {
+                    Boundary::Inflow {
+                        discharge,
+                        velocity_m_s,
+                        ..
+                    } => Kind::Inflow {
+                        discharge: discharge.clone(),
+                        velocity: velocity_m_s.clone(),
+                        min_row_depth: 0.0,
+                    },
+                    Boundary::Outflow { discharge, .. } => Kind::Outflow {
+                        discharge: discharge.clone(),
+                    },
+                    Boundary::Level { level, .. } => Kind::Level {
+                        level: level.clone(),
+                    },
+                    Boundary::Free { .. } => Kind::Free,
+                };
+                let mut open = OpenBoundary {
+                    kind,
+                    a,
+                    b,
+                    inward,
+                    width,
+                    row,
+                    bed_z,
+                    bed_slope,
+                    manning,
+                    pending_m3: 0.0,
+                    inflow_m3: 0.0,
+                    outflow_m3: 0.0,
+                };
+                if let Kind::Inflow { discharge, .. } = &open.kind {
+                    let peak = discharge.iter().map(|p| p[1]).fold(0.0, f64::max);
+                    let peak_time = discharge
+                        .iter()
+                        .find(|p| p[1] == peak)
+                        .map_or(0.0, |p| p[0]);
+                    let depth = open.inflow_state(peak, peak_time, dim).0;
+                    if let Kind::Inflow { min_row_depth, .. } = &mut open.kind {
+                        *min_row_depth = 0.25 * depth;
+                    }
+                }
+                open
+            })
+            .collect();
+        OpenBoundaries { list, spacing, dim }
+    }
+
+    pub(crate) fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    /// The edges the walls must treat as open.
+    pub(crate) fn edges(&self) -> Vec<OpenEdge> {
+        self.list
+            .iter()
+            .enumerate()
+            .map(|(k, o)| OpenEdge {
+                a: o.a,
+                b: o.b,
+                boundary: k as u16,
+                rule: match o.kind {
+                    Kind::Inflow { .. } => EdgeRule::Inflow,
+                    Kind::Outflow { .. } => EdgeRule::Wall,
+                    Kind::Level { .. } => EdgeRule::Level,
+                    Kind::Free => EdgeRule::Transmissive,
+                },
+            })
+            .collect()
+    }
+
+    /// The stage of every level boundary at `t` (NaN for the others).
+    pub(crate) fn stages(&self, t: f64) -> Vec<f64> {
+        self.list
+            .iter()
+            .map(|o| match &o.kind {
+                Kind::Level { level } => series_at(level, t),
+                _ => f64::NAN,
+            })
+            .collect()
+    }
+
+    /// The largest step the boundaries allow at `t`: an emitted row must not travel more than
+    /// a fraction of a spacing per step, and with no particles yet the step is what the inflow
+    /// state allows.
+    pub(crate) fn max_dt(&self, t: f64, cfl: f64, smoothing_length: f64) -> f64 {
+        let mut dt = f64::INFINITY;
+        for o in &self.list {
+            let (depth, speed) = match &o.kind {
+                Kind::Inflow { discharge, .. } => {
+                    let q = series_at(discharge, t);
+                    if q <= 0.0 {
+                        continue;
+                    }
+                    o.inflow_state(q, t, self.dim)
+                }
+                Kind::Level { level } => {
+                    let d = (series_at(level, t) - o.bed_z).max(0.0);
+                    (d, (GRAVITY * d).sqrt())
+                }
+                _ => continue,
+            };
+            let signal = (GRAVITY * depth).sqrt() + speed;
+            if signal > 0.0 {
+                dt = dt.min(cfl * smoothing_length / signal);
+            }
+        }
+        dt
+    }
+
+    pub(crate) fn inflow_m3(&self) -> f64 {
+        self.list.iter().map(|o| o.inflow_m3).sum()
+    }
+
+    pub(crate) fn outflow_m3(&self) -> f64 {
+        self.list.iter().map(|o| o.outflow_m3).sum()
+    }
+
+    /// Book the volume of a particle that left through boundary `k`.
+    pub(crate) fn book_exit(&mut self, k: usize, volume_m3: f64) {
+        self.list[k].outflow_m3 += volume_m3;
+    }
+}
+
+impl OpenBoundary {
+    /// Depth and inward speed of the inflow for discharge `q` (m³/s) at `t`.
+    fn inflow_state(&self, discharge: f64, t: f64, dim: u8) -> (f64, f64) {
+        let q = discharge / self.width;
+        if q <= 0.0 {
+            return (0.0, 0.0);
+        }
+        if let Kind::Inflow {
+            velocity: Some(v), ..
+        } = &self.kind
+        {
+            let u = v.at(t);
+            if u > 0.0 {
+                return (q / u, u);
+            }
+        }
+        let depth = normal_depth(q, self.manning, self.bed_slope, self.width, dim)
+            .unwrap_or_else(|| critical_depth(q));
+        (depth, q / depth)
+    }
+}
+
+/// Manning's normal depth for a discharge q per unit width on slope S (2D: R = d; 1D: R = A/P of
+/// a rectangular channel of width `width`). None where there is none (flat or adverse bed, no
+/// friction).
+pub(crate) fn normal_depth(q: f64, manning: f64, slope: f64, width: f64, dim: u8) -> Option<f64> {
+    if manning <= 0.0 || slope <= 1e-9 {
+        return None;
+    }
+    let wide = (manning * q / slope.sqrt()).powf(0.6);
+    if dim == 2 {
+        return Some(wide);
+    }
+    // q = (1/n) d R^{2/3} √S with R = w d / (w + 2 d): increasing in d, bracketed by the
+    // wide-channel depth below.
+    let flux =
+        |d: f64| d * (width * d / (width + 2.0 * d)).powf(2.0 / 3.0) * slope.sqrt() / manning;
+    let (mut lo, mut hi) = (wide, wide);
+    while flux(hi) < q {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if flux(mid) < q {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo <= 1e-14 * hi {
+            break;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// Critical depth for a discharge q per unit width.
+pub(crate) fn critical_depth(q: f64) -> f64 {
+    (q * q / GRAVITY).cbrt()
+}
+
+/// The unit normal of segment a–b pointing into the domain.
+fn inward_normal(domain: &Domain, a: [f64; 2], b: [f64; 2], spacing: f64) -> [f64; 2] {
+    let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+    let len = (tx * tx + ty * ty).sqrt().max(1e-300);
+    let left = [-ty / len, tx / len];
+    let mid = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+    let score = |n: [f64; 2]| {
+        (1..=8)
+            .filter(|&k| {
+                let d = k as f64 * 0.25 * spacing;
+                domain.contains(mid[0] + d * n[0], mid[1] + d * n[1])
+            })
+            .count()
+    };
+    if score(left) >= score([-left[0], -left[1]]) {
+        left
+    } else {
+        [-left[0], -left[1]]
+    }
+}
+
+impl Simulation {
+    /// The open boundaries' work between the drift and the force evaluation of a step from
+    /// `t0` to `t1`: particles that left are removed and booked, outflows drain, inflows and
+    /// level boundaries emit what they owe. `last` marks the run's final step: inflow still
+    /// owed is emitted then.
+    pub(crate) fn apply_open_boundaries(&mut self, t0: f64, t1: f64, last: bool) {
+        if self.open.is_empty() {
+            return;
+        }
+        self.truncate_ghosts();
+        let n = self.n;
+        let rho_w = WATER_DENSITY;
+        // Particles that crossed a transmissive or level edge.
+        let mut keep = vec![true; n];
+        let mut removed = false;
+        for (i, k) in keep.iter_mut().enumerate() {
+            if let Some(b) = self.exited[i] {
+                *k = false;
+                removed = true;
+                let volume = self.mass[i] / rho_w;
+                self.open.book_exit(b as usize, volume);
+            }
+        }
+        let spacing = self.open.spacing;
+        let dim = self.open.dim;
+        let dpd = self.params.density_per_depth;
+        let mut emissions: Vec<Emission> = Vec::new();
+        for k in 0..self.open.list.len() {
+            let o = &self.open.list[k];
+            match o.kind.clone() {
+                Kind::Outflow { discharge } => {
+                    let owed = series_integral(&discharge, t0, t1).max(0.0);
+                    // The particles next to the segment, nearest first (by id on ties, so the
+                    // choice does not depend on the particles' order).
+                    let mut near: Vec<(f64, u32, usize)> = (0..n)
+                        .filter(|&i| keep[i])
+                        .filter_map(|i| {
+                            let (d, f) = o.project(self.x[i], self.y[i]);
+                            (d <= 1.5 * spacing && (-0.01..=1.01).contains(&f))
+                                .then_some((d, self.id[i], i))
+                        })
+                        .collect();
+                    near.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+                    let o = &mut self.open.list[k];
+                    o.pending_m3 += owed;
+                    let mut last_volume = 0.0;
+                    let mut exhausted = true;
+                    for &(_, _, i) in &near {
+                        let volume = self.mass[i] / rho_w;
+                        last_volume = volume;
+                        if o.pending_m3 < 0.5 * volume {
+                            exhausted = false;
+                            break;
+                        }
+                        o.pending_m3 -= volume;
+                        o.outflow_m3 += volume;
+                        keep[i] = false;
+                        removed = true;
+                    }
+                    if exhausted {
+                        // No water left to take: the debt does not pile up.
+                        let cap = (last_volume * o.row.len() as f64).max(0.0);
+                        o.pending_m3 = o.pending_m3.min(cap);
+                    }
+                }
+                Kind::Inflow {
+                    discharge,
+                    min_row_depth,
+                    ..
+                } => {
+                    let owed = series_integral(&discharge, t0, t1).max(0.0);
+                    let q1 = series_at(&discharge, t1).max(0.0);
+                    let (depth, _) = o.inflow_state(q1, t1, dim);
+                    let row_depth = depth.max(min_row_depth);
+                    let speed = if row_depth > 0.0 {
+                        q1 / (o.width * row_depth)
+                    } else {
+                        0.0
+                    };
+                    let o = &mut self.open.list[k];
+                    o.pending_m3 += owed;
+                    let flush = last || q1 == 0.0;
+                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, flush) {
+                        emissions.push(e);
+                    }
+                }
+                Kind::Level { level } => {
+                    let stage = series_at(&level, t1);
+                    let gate_depth = (stage - o.bed_z).max(0.0);
+                    if gate_depth <= 0.0 {
+                        continue;
+                    }
+                    // The water just inside: mean depth and inward velocity.
+                    let (mut volume, mut depth_sum, mut un_sum) = (0.0, 0.0, 0.0);
+                    for i in 0..n {
+                        let (d, f) = o.project(self.x[i], self.y[i]);
+                        if keep[i] && d <= 2.0 * spacing && (-0.01..=1.01).contains(&f) {
+                            let v = self.mass[i] / self.density[i];
+                            volume += v;
+                            depth_sum += v * self.density[i] / dpd;
+                            un_sum += v * (self.vx[i] * o.inward[0] + self.vy[i] * o.inward[1]);
+                        }
+                    }
+                    let c_gate = (GRAVITY * gate_depth).sqrt();
+                    let inner_depth = if volume > 0.0 {
+                        depth_sum / volume
+                    } else {
+                        0.0
+                    };
+                    let (row_depth, speed) = if inner_depth < 1e-3 * gate_depth {
+                        (4.0 / 9.0 * gate_depth, 2.0 / 3.0 * c_gate)
+                    } else {
+                        let inner_speed = un_sum / volume;
+                        let u = inner_speed + 2.0 * (c_gate - (GRAVITY * inner_depth).sqrt());
+                        (gate_depth, u.min(c_gate))
+                    };
+                    if speed <= 0.0 {
+                        continue;
+                    }
+                    let o = &mut self.open.list[k];
+                    o.pending_m3 += row_depth * speed * o.width * (t1 - t0);
+                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, last) {
+                        emissions.push(e);
+                    }
+                }
+                Kind::Free => {}
+            }
+        }
+        if removed {
+            self.retain_particles(&keep);
+        }
+        for e in emissions {
+            self.append_particles(e);
+        }
+    }
+}
+
+impl OpenBoundary {
+    /// Signed distance of a point into the domain from the segment's line, and the position of
+    /// its foot along the segment (as a fraction; 1D: 0.5).
+    fn project(&self, x: f64, y: f64) -> (f64, f64) {
+        let d = (x - self.a[0]) * self.inward[0] + (y - self.a[1]) * self.inward[1];
+        let (tx, ty) = (self.b[0] - self.a[0], self.b[1] - self.a[1]);
+        let len2 = tx * tx + ty * ty;
+        let f = if len2 > 0.0 {
+            ((x - self.a[0]) * tx + (y - self.a[1]) * ty) / len2
+        } else {
+            0.5
+        };
+        (d, f)
+    }
+
+    /// The rows that what is owed pays for: each of depth `row_depth`, moving inward at
+    /// `speed`. With `flush`, what is left after whole rows goes in as one thinner row.
+    fn emit(
+        &mut self,
+        row_depth: f64,
+        speed: f64,
+        spacing: f64,
+        dim: u8,
+        flush: bool,
+    ) -> Option<Emission> {
+        if self.row.is_empty() || self.pending_m3 <= 0.0 {
+            return None;
+        }
+        let row_volume = row_depth * spacing * self.width;
+        let mut volumes = Vec::new();
+        while row_volume > 0.0 && self.pending_m3 >= row_volume && volumes.len() < MAX_ROWS_PER_STEP
+        {
+            volumes.push(row_volume);
+            self.pending_m3 -= row_volume;
+        }
+        if flush && self.pending_m3 > 0.0 {
+            volumes.push(self.pending_m3);
+            self.pending_m3 = 0.0;
+        }
+        if volumes.is_empty() {
+            return None;
+        }
+        let k = self.row.len();
+        let along = if dim == 1 { 1.0 } else { self.width / k as f64 };
+        let rows = volumes.len();
+        let mut e = Emission {
+            x: Vec::with_capacity(rows * k),
+            y: Vec::with_capacity(rows * k),
+            vx: Vec::with_capacity(rows * k),
+            vy: Vec::with_capacity(rows * k),
+            mass: Vec::with_capacity(rows * k),
+            density: Vec::with_capacity(rows * k),
+        };
+        for (r, volume) in volumes.iter().enumerate() {
+            self.inflow_m3 += volume;
+            // The oldest row of this step furthest in.
+            let offset = (0.5 + (rows - 1 - r) as f64) * spacing;
+            let mass = WATER_DENSITY * volume / k as f64;
+            // 2D: ρw d = m / (along x spacing); 1D: ρw w d = m / spacing.
+            let density = if dim == 1 {
+                mass / spacing
+            } else {
+                mass / (along * spacing)
+            };
+            for p in &self.row {
+                e.x.push(p[0] + offset * self.inward[0]);
+                e.y.push(p[1] + offset * self.inward[1]);
+                e.vx.push(speed * self.inward[0]);
+                e.vy.push(speed * self.inward[1]);
+                e.mass.push(mass);
+                e.density.push(density);
+            }
+        }
+        Some(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn normal_depths_of_the_paper_channels() {
+        // CASES.md A, 1D: q = 2.0 on S = 0.001, n = 0.01 in a 1 m channel: 1.26 m; q = 2.5,
+        // n = 0.02: 2.80 m. 2D (R = d): q = 4.99, n = 0.02: 2.00 m.
+        let m1 = normal_depth(2.0, 0.01, 0.001, 1.0, 1).unwrap();
+        let m2 = normal_depth(2.5, 0.02, 0.001, 1.0, 1).unwrap();
+        let wide = normal_depth(4.99, 0.02, 0.001, 400.0, 2).unwrap();
+        assert!((m1 - 1.26).abs() < 0.01, "{m1}");
+        assert!((m2 - 2.80).abs() < 0.01, "{m2}");
+        assert!((wide - 2.00).abs() < 0.01, "{wide}");
+        assert!((critical_depth(4.99) - 1.36).abs() < 0.01);
+        assert!(normal_depth(1.0, 0.03, 0.0, 1.0, 2).is_none());
+    }
+
+    #[test]
+    fn what_is_owed_goes_in_whole() {
+        let mut o = OpenBoundary {
+            kind: Kind::Free,
+            a: [0.0, 0.0],
+            b: [0.0, 10.0],
+            inward: [1.0, 0.0],
+            width: 10.0,
+            row: (0..5).map(|j| [0.0, 1.0 + 2.0 * j as f64]).collect(),
+            bed_z: 0.0,
+            bed_slope: 0.0,
+            manning: 0.0,
+            pending_m3: 7.3,
+            inflow_m3: 0.0,
+            outflow_m3: 0.0,
+        };
+        // Rows of 0.1 m x 2 m x 10 m = 2 m³: three rows now, 1.3 m³ owed.
+        let e = o.emit(0.1, 1.0, 2.0, 2, false).unwrap();
+        assert_eq!(e.x.len(), 15);
+        assert!((o.pending_m3 - 1.3).abs() < 1e-12);
+        let e = o.emit(0.1, 1.0, 2.0, 2, true).unwrap();
+        assert_eq!(e.x.len(), 5);
+        assert_eq!(o.pending_m3, 0.0);
+        assert!((o.inflow_m3 - 7.3).abs() < 1e-12);
+        // Density of a full row: ρw d.
+        let e = {
+            o.pending_m3 = 2.0;
+            o.emit(0.1, 1.0, 2.0, 2, false).unwrap()
+        };
+        assert!((e.density[0] - 100.0).abs() < 1e-9);
+    }
+}
