@@ -24,6 +24,8 @@ use floodsph_scenario::{series_at, series_integral, Boundary, Prepared, Series, 
 /// At most this many rows are emitted at one boundary in one step (the step is limited so that
 /// one suffices; this only guards a hydrograph that jumps).
 const MAX_ROWS_PER_STEP: usize = 8;
+/// Per step, the strip spacing moves this fraction of the way to the measured one.
+const STRIP_RELAXATION: f64 = 0.005;
 
 #[derive(Debug, Clone)]
 enum Kind {
@@ -62,6 +64,8 @@ pub(crate) struct OpenBoundary {
     manning: f64,
     /// Volume owed: into the domain (inflow, level) or out of it (outflow).
     pending_m3: f64,
+    /// Particle spacing in the strip along the edge (see `ghost_shifts`).
+    strip_spacing: f64,
     pub(crate) inflow_m3: f64,
     pub(crate) outflow_m3: f64,
 }
@@ -72,6 +76,16 @@ pub(crate) struct OpenBoundaries {
     pub(crate) list: Vec<OpenBoundary>,
     spacing: f64,
     dim: u8,
+}
+
+/// A point of a level boundary's reservoir.
+pub(crate) struct ReservoirPoint {
+    pub x: f64,
+    pub y: f64,
+    pub bed_z: f64,
+    pub depth: f64,
+    /// Its share of the plan area (1D: of the length).
+    pub area: f64,
 }
 
 /// A row of particles to append.
@@ -174,6 +188,7 @@ impl OpenBoundaries {
                     bed_slope,
                     manning,
                     pending_m3: 0.0,
+                    strip_spacing: 0.0,
                     inflow_m3: 0.0,
                     outflow_m3: 0.0,
                 };
@@ -262,6 +277,104 @@ impl OpenBoundaries {
 
     pub(crate) fn outflow_m3(&self) -> f64 {
         self.list.iter().map(|o| o.outflow_m3).sum()
+    }
+
+    /// How far each open boundary's strip of water is copied outward as ghosts: the smallest
+    /// whole number of particle spacings that covers `reach`, so the copy continues the water
+    /// across the edge without a seam. The spacing is the strip's, (m/ρ)^(1/D) averaged over
+    /// it, relaxed over about 200 steps: taken raw each step it made the copy jitter, and the
+    /// jitter fed back into the spacing.
+    pub(crate) fn ghost_shifts(
+        &mut self,
+        x: &[f64],
+        y: &[f64],
+        mass: &[f64],
+        density: &[f64],
+        reach: f64,
+    ) -> Vec<f64> {
+        use rayon::prelude::*;
+        let dim = self.dim;
+        let nominal = self.spacing;
+        self.list
+            .iter_mut()
+            .map(|o| {
+                if matches!(o.kind, Kind::Outflow { .. }) {
+                    return reach;
+                }
+                let near: Vec<f64> = (0..mass.len())
+                    .into_par_iter()
+                    .filter_map(|i| {
+                        let (d, f) = o.project(x[i], y[i]);
+                        (d >= 0.0 && d < reach && (-0.01..=1.01).contains(&f)).then(|| {
+                            let area = mass[i] / density[i];
+                            if dim == 1 {
+                                area
+                            } else {
+                                area.sqrt()
+                            }
+                        })
+                    })
+                    .collect();
+                if o.strip_spacing <= 0.0 {
+                    o.strip_spacing = nominal;
+                }
+                if !near.is_empty() {
+                    let measured = near.iter().sum::<f64>() / near.len() as f64;
+                    o.strip_spacing += STRIP_RELAXATION * (measured - o.strip_spacing);
+                }
+                let s = o.strip_spacing;
+                s * (reach / s).ceil()
+            })
+            .collect()
+    }
+
+    /// The reservoir outside every level boundary: rows of points at rest on the lattice of
+    /// the emission slots, a spacing apart, out to `reach`, standing at the stage. They complete
+    /// the kernels of the water inside as ghosts do; water that crosses into them leaves.
+    pub(crate) fn reservoir(
+        &self,
+        stages: &[f64],
+        reach: f64,
+        bed: &crate::bed::BedSurface,
+    ) -> Vec<ReservoirPoint> {
+        let s = self.spacing;
+        let mut points = Vec::new();
+        for (k, o) in self.list.iter().enumerate() {
+            if !matches!(o.kind, Kind::Level { .. }) {
+                continue;
+            }
+            let along = if self.dim == 1 {
+                1.0
+            } else {
+                o.width / o.row.len().max(1) as f64
+            };
+            let rows = (reach / s).ceil() as usize;
+            for r in 0..rows {
+                let offset = -(r as f64 + 0.5) * s;
+                for p in &o.row {
+                    let (x, y) = (p[0] + offset * o.inward[0], p[1] + offset * o.inward[1]);
+                    // The bed continues from inside the edge with its slope there.
+                    let inner =
+                        bed.sample(p[0] + 0.5 * s * o.inward[0], p[1] + 0.5 * s * o.inward[1]);
+                    let dx = x - (p[0] + 0.5 * s * o.inward[0]);
+                    let dy = y - (p[1] + 0.5 * s * o.inward[1]);
+                    let bed_z = inner.z + inner.dz_dx * dx + inner.dz_dy * dy;
+                    let depth = stages[k] - bed_z;
+                    if depth <= 0.0 {
+                        continue;
+                    }
+                    let area = if self.dim == 1 { s } else { along * s };
+                    points.push(ReservoirPoint {
+                        x,
+                        y,
+                        bed_z,
+                        depth,
+                        area,
+                    });
+                }
+            }
+        }
+        points
     }
 
     /// Book the volume of a particle that left through boundary `k`.
@@ -445,9 +558,9 @@ impl Simulation {
                     }
                     // The water just inside: mean depth and inward velocity.
                     let (mut volume, mut depth_sum, mut un_sum) = (0.0, 0.0, 0.0);
-                    for i in 0..n {
+                    for (i, &kept) in keep.iter().enumerate() {
                         let (d, f) = o.project(self.x[i], self.y[i]);
-                        if keep[i] && d <= 2.0 * spacing && (-0.01..=1.01).contains(&f) {
+                        if kept && d <= 2.0 * spacing && (-0.01..=1.01).contains(&f) {
                             let v = self.mass[i] / self.density[i];
                             volume += v;
                             depth_sum += v * self.density[i] / dpd;
@@ -596,6 +709,7 @@ mod tests {
             bed_slope: 0.0,
             manning: 0.0,
             pending_m3: 7.3,
+            strip_spacing: 0.0,
             inflow_m3: 0.0,
             outflow_m3: 0.0,
         };

@@ -499,13 +499,21 @@ impl Simulation {
     fn add_ghosts(&mut self) {
         let n = self.n;
         let reach = self.search_radius[..n].iter().cloned().fold(0.0, f64::max);
+        let shift = self.open.ghost_shifts(
+            &self.x[..n],
+            &self.y[..n],
+            &self.mass[..n],
+            &self.density[..n],
+            reach,
+        );
+        let shift = &shift;
         let walls = &self.walls;
         let (x, y) = (&self.x, &self.y);
         let ghosts: Vec<(u32, Mirror)> = (0..n)
             .into_par_iter()
             .flat_map_iter(|i| {
                 let mut mirrors = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
-                let k = walls.ghosts(x[i], y[i], reach, &mut mirrors);
+                let k = walls.ghosts(x[i], y[i], reach, shift, &mut mirrors);
                 (0..k).map(move |g| (i as u32, mirrors[g]))
             })
             .collect();
@@ -514,8 +522,18 @@ impl Simulation {
             let s = src as usize;
             // Across a level boundary the ghost stands at the stage (and is absent where the
             // stage is below the bed).
+            let (gx, gy) = mirror.point(self.x[s], self.y[s]);
+            // A wall's ghost stands on its source's bed, so the mirrored surface is level with
+            // the real one; an open edge's copy continues the bed's slope, so the surface
+            // continues as it runs.
+            let bed_z = if mirror.m == [1.0, 0.0, 0.0, 1.0] {
+                let b = &self.bed_under[s];
+                b.z + b.dz_dx * (gx - self.x[s]) + b.dz_dy * (gy - self.y[s])
+            } else {
+                self.bed_z[s]
+            };
             let density = if mirror.level != NO_LEVEL {
-                let depth = self.stage[mirror.level as usize] - self.bed_z[s];
+                let depth = self.stage[mirror.level as usize] - bed_z;
                 if depth <= 0.0 {
                     continue;
                 }
@@ -523,7 +541,6 @@ impl Simulation {
             } else {
                 f64::NAN
             };
-            let (gx, gy) = mirror.point(self.x[s], self.y[s]);
             let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
             self.x.push(gx);
             self.y.push(gy);
@@ -541,9 +558,26 @@ impl Simulation {
             self.pressure.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius.push(self.search_radius[s]);
-            self.bed_z.push(self.bed_z[s]);
+            self.bed_z.push(bed_z);
             self.ghost_source.push(src);
             self.ghost_mirror.push(mirror);
+        }
+        // Level boundaries' reservoirs, after the ghosts.
+        let h0 = self.params.smoothing_ratio * self.params.spacing_m;
+        let reservoir = self.open.reservoir(&self.stage, reach, &self.bed);
+        for p in reservoir {
+            let density = dpd * p.depth;
+            self.x.push(p.x);
+            self.y.push(p.y);
+            self.ux.push(0.0);
+            self.uy.push(0.0);
+            self.mass.push(density * p.area);
+            self.density.push(density);
+            self.smoothing_length.push(h0);
+            self.pressure.push(GRAVITY / (2.0 * dpd));
+            self.velocity_gradient.push([0.0; 4]);
+            self.search_radius.push(2.0 * h0);
+            self.bed_z.push(p.bed_z);
         }
     }
 
@@ -817,6 +851,9 @@ impl Simulation {
     pub(crate) fn velocity_of(&self, j: usize) -> (f64, f64) {
         if j < self.n {
             (self.vx[j], self.vy[j])
+        } else if j - self.n >= self.ghost_source.len() {
+            // A reservoir point: at rest.
+            (0.0, 0.0)
         } else {
             let k = j - self.n;
             let s = self.ghost_source[k] as usize;

@@ -52,18 +52,31 @@ impl Mirror {
         }
     }
 
-    /// The mirror across an edge with rule `rule` of boundary `boundary`.
-    fn of_edge(normal: [f64; 2], point: [f64; 2], rule: EdgeRule, boundary: u16) -> Mirror {
-        let mut mirror = Mirror::across(normal, point);
-        match rule {
-            EdgeRule::Wall => {}
-            EdgeRule::Inflow | EdgeRule::Transmissive => mirror.v = IDENTITY,
-            EdgeRule::Level => {
-                mirror.v = IDENTITY;
-                mirror.level = boundary;
-            }
+    /// The ghost map of an edge with rule `rule` of boundary `boundary`, for ghosts reaching
+    /// `reach` into the domain. A wall mirrors. An open edge translates the strip of water within
+    /// `reach` of it outward by `reach`: a mirror image would approach its source as the water
+    /// flows out (or recede as it flows in), and the summed density would see a wall; the
+    /// translated copy moves with the flow, so the edge continues the water as it is.
+    fn of_edge(
+        normal: [f64; 2],
+        point: [f64; 2],
+        rule: EdgeRule,
+        boundary: u16,
+        reach: f64,
+    ) -> Mirror {
+        if rule == EdgeRule::Wall {
+            return Mirror::across(normal, point);
         }
-        mirror
+        Mirror {
+            m: IDENTITY,
+            t: [-reach * normal[0], -reach * normal[1]],
+            v: IDENTITY,
+            level: if rule == EdgeRule::Level {
+                boundary
+            } else {
+                NO_LEVEL
+            },
+        }
     }
 
     /// `self` after `first`.
@@ -394,27 +407,45 @@ impl Walls {
 
     /// The mirrors that make ghosts of a particle at (x, y) for kernels reaching `radius`.
     /// Returns how many were written to `out`.
+    ///
+    /// `shift[b]` is how far open boundary b's strip is copied outward (at least `radius`: a
+    /// whole number of particle spacings, so the copy continues the water without a seam).
     pub fn ghosts(
         &self,
         x: f64,
         y: f64,
         radius: f64,
+        shift: &[f64],
         out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
     ) -> usize {
         match self {
             Walls::Channel { xmin, xmax, ends } => {
                 let mut n = 0;
-                if x - xmin < radius {
-                    out[n] = Mirror::of_edge([1.0, 0.0], [*xmin, 0.0], ends[0].0, ends[0].1);
-                    n += 1;
-                }
-                if xmax - x < radius {
-                    out[n] = Mirror::of_edge([-1.0, 0.0], [*xmax, 0.0], ends[1].0, ends[1].1);
-                    n += 1;
+                for (k, (d, normal, at)) in [
+                    (x - xmin, [1.0, 0.0], *xmin),
+                    (xmax - x, [-1.0, 0.0], *xmax),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    let (rule, boundary) = ends[k];
+                    if rule == EdgeRule::Level {
+                        // A level boundary's water outside is a fixed reservoir, not ghosts.
+                        continue;
+                    }
+                    let reach = if rule == EdgeRule::Wall {
+                        radius
+                    } else {
+                        shift[boundary as usize]
+                    };
+                    if d < reach {
+                        out[n] = Mirror::of_edge(normal, [at, 0.0], rule, boundary, reach);
+                        n += 1;
+                    }
                 }
                 n
             }
-            Walls::Plan(w) => w.ghosts(x, y, radius, out),
+            Walls::Plan(w) => w.ghosts(x, y, radius, shift, out),
         }
     }
 
@@ -491,15 +522,28 @@ impl PlanWalls {
         x: f64,
         y: f64,
         radius: f64,
+        shift: &[f64],
         out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
     ) -> usize {
         let mut walls = [0usize; 4];
         let mut n_walls = 0;
-        self.for_each_segment_near(x - radius, y - radius, x + radius, y + radius, |k| {
+        let reach_of = |s: &Segment| {
+            if s.rule == EdgeRule::Wall {
+                radius
+            } else {
+                shift[s.boundary as usize]
+            }
+        };
+        let search = shift.iter().fold(radius, |a, &b| a.max(b));
+        self.for_each_segment_near(x - search, y - search, x + search, y + search, |k| {
             let s = &self.segments[k];
             let (d, f) = s.project(x, y);
             let tol = 1e-9 / s.length().max(1e-300);
-            if d >= 0.0 && d < radius && (-tol..=1.0 + tol).contains(&f) && n_walls < walls.len() {
+            let reach = reach_of(s);
+            if s.rule == EdgeRule::Level {
+                return;
+            }
+            if d >= 0.0 && d < reach && (-tol..=1.0 + tol).contains(&f) && n_walls < walls.len() {
                 // Collinear pieces of one wall (never merged across a corner) give one ghost.
                 let dup = walls[..n_walls].iter().any(|&o| {
                     let so: &Segment = &self.segments[o];
@@ -514,7 +558,7 @@ impl PlanWalls {
         let mut n = 0;
         for &k in &walls[..n_walls] {
             let s = &self.segments[k];
-            out[n] = Mirror::of_edge(s.normal, s.a, s.rule, s.boundary);
+            out[n] = Mirror::of_edge(s.normal, s.a, s.rule, s.boundary, reach_of(s));
             n += 1;
         }
         // Corners: the ghost of the ghost for every pair of walls that are not parallel.
@@ -765,7 +809,7 @@ mod tests {
     #[test]
     fn corner_particle_gets_three_ghosts() {
         let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
-        let n = rect().ghosts(0.3, 0.4, 1.0, &mut out);
+        let n = rect().ghosts(0.3, 0.4, 1.0, &[], &mut out);
         assert_eq!(n, 3);
         let mut pts: Vec<(f64, f64)> = out[..n].iter().map(|m| m.point(0.3, 0.4)).collect();
         pts.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -775,7 +819,7 @@ mod tests {
             close(pts[0], (-0.3, -0.4)) && close(pts[1], (-0.3, 0.4)) && close(pts[2], (0.3, -0.4)),
             "{pts:?}"
         );
-        assert_eq!(rect().ghosts(5.0, 2.5, 1.0, &mut out), 0);
+        assert_eq!(rect().ghosts(5.0, 2.5, 1.0, &[], &mut out), 0);
     }
 
     #[test]
@@ -845,11 +889,12 @@ mod tests {
         assert!(m.exit.is_none() && m.x > 0.0 && m.vx > 0.0);
         // Ghosts: across the free edge the velocity continues; across a wall it reverses.
         let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
-        let n = w.ghosts(9.8, 2.0, 1.0, &mut out);
+        let n = w.ghosts(9.8, 2.0, 1.0, &[1.0, 1.0], &mut out);
         assert_eq!(n, 1);
         assert_eq!(out[0].vector(1.0, 0.5), (1.0, 0.5));
-        assert_eq!(out[0].point(9.8, 2.0), (10.2, 2.0));
-        let n = w.ghosts(9.8, 4.5, 1.0, &mut out);
+        // The strip within the reach is copied outward by the reach.
+        assert_eq!(out[0].point(9.8, 2.0), (10.8, 2.0));
+        let n = w.ghosts(9.8, 4.5, 1.0, &[1.0, 1.0], &mut out);
         assert_eq!(n, 3);
         assert_eq!(out[0].vector(1.0, 0.5).0, -1.0);
     }
