@@ -24,6 +24,9 @@ use floodsph_scenario::{series_at, series_integral, Boundary, Prepared, Series, 
 /// At most this many rows are emitted at one boundary in one step (the step is limited so that
 /// one suffices; this only guards a hydrograph that jumps).
 const MAX_ROWS_PER_STEP: usize = 8;
+/// A level boundary switches between filling and draining when the stage and the depth inside
+/// differ by this fraction.
+const LEVEL_HYSTERESIS: f64 = 0.02;
 /// Per step, the strip spacing moves this fraction of the way to the measured one.
 const STRIP_RELAXATION: f64 = 0.005;
 
@@ -66,6 +69,10 @@ pub(crate) struct OpenBoundary {
     pending_m3: f64,
     /// Particle spacing in the strip along the edge (see `ghost_shifts`).
     strip_spacing: f64,
+    /// A level boundary whose stage stands above the water inside: water enters from a
+    /// reservoir at rest. Otherwise the water inside continues across the edge (as for a free
+    /// boundary, at the stage's depth) and leaves.
+    filling: bool,
     pub(crate) inflow_m3: f64,
     pub(crate) outflow_m3: f64,
 }
@@ -189,6 +196,7 @@ impl OpenBoundaries {
                     manning,
                     pending_m3: 0.0,
                     strip_spacing: 0.0,
+                    filling: true,
                     inflow_m3: 0.0,
                     outflow_m3: 0.0,
                 };
@@ -301,6 +309,10 @@ impl OpenBoundaries {
                 if matches!(o.kind, Kind::Outflow { .. }) {
                     return reach;
                 }
+                if matches!(o.kind, Kind::Level { .. }) && o.filling {
+                    // Its reservoir completes the kernels instead.
+                    return 0.0;
+                }
                 let near: Vec<f64> = (0..mass.len())
                     .into_par_iter()
                     .filter_map(|i| {
@@ -340,7 +352,7 @@ impl OpenBoundaries {
         let s = self.spacing;
         let mut points = Vec::new();
         for (k, o) in self.list.iter().enumerate() {
-            if !matches!(o.kind, Kind::Level { .. }) {
+            if !matches!(o.kind, Kind::Level { .. }) || !o.filling {
                 continue;
             }
             let along = if self.dim == 1 {
@@ -553,9 +565,6 @@ impl Simulation {
                 Kind::Level { level } => {
                     let stage = series_at(&level, t1);
                     let gate_depth = (stage - o.bed_z).max(0.0);
-                    if gate_depth <= 0.0 {
-                        continue;
-                    }
                     // The water just inside: mean depth and inward velocity.
                     let (mut volume, mut depth_sum, mut un_sum) = (0.0, 0.0, 0.0);
                     for (i, &kept) in keep.iter().enumerate() {
@@ -573,6 +582,17 @@ impl Simulation {
                     } else {
                         0.0
                     };
+                    // With some hysteresis: each switch between the reservoir and the ghosts
+                    // jolts the water next to the edge.
+                    let o = &mut self.open.list[k];
+                    if o.filling && gate_depth < (1.0 - LEVEL_HYSTERESIS) * inner_depth {
+                        o.filling = false;
+                    } else if !o.filling && gate_depth > (1.0 + LEVEL_HYSTERESIS) * inner_depth {
+                        o.filling = true;
+                    }
+                    if !o.filling || gate_depth <= inner_depth {
+                        continue;
+                    }
                     let (row_depth, speed) = if inner_depth < 1e-3 * gate_depth {
                         (4.0 / 9.0 * gate_depth, 2.0 / 3.0 * c_gate)
                     } else {
@@ -710,6 +730,7 @@ mod tests {
             manning: 0.0,
             pending_m3: 7.3,
             strip_spacing: 0.0,
+            filling: true,
             inflow_m3: 0.0,
             outflow_m3: 0.0,
         };

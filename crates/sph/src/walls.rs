@@ -409,7 +409,8 @@ impl Walls {
     /// Returns how many were written to `out`.
     ///
     /// `shift[b]` is how far open boundary b's strip is copied outward (at least `radius`: a
-    /// whole number of particle spacings, so the copy continues the water without a seam).
+    /// whole number of particle spacings, so the copy continues the water without a seam);
+    /// 0 for no ghosts at all.
     pub fn ghosts(
         &self,
         x: f64,
@@ -429,15 +430,15 @@ impl Walls {
                 .enumerate()
                 {
                     let (rule, boundary) = ends[k];
-                    if rule == EdgeRule::Level {
-                        // A level boundary's water outside is a fixed reservoir, not ghosts.
-                        continue;
-                    }
                     let reach = if rule == EdgeRule::Wall {
                         radius
                     } else {
                         shift[boundary as usize]
                     };
+                    if reach <= 0.0 {
+                        // No ghosts here (a level boundary filling from its reservoir).
+                        continue;
+                    }
                     if d < reach {
                         out[n] = Mirror::of_edge(normal, [at, 0.0], rule, boundary, reach);
                         n += 1;
@@ -540,9 +541,6 @@ impl PlanWalls {
             let (d, f) = s.project(x, y);
             let tol = 1e-9 / s.length().max(1e-300);
             let reach = reach_of(s);
-            if s.rule == EdgeRule::Level {
-                return;
-            }
             if d >= 0.0 && d < reach && (-tol..=1.0 + tol).contains(&f) && n_walls < walls.len() {
                 // Collinear pieces of one wall (never merged across a corner) give one ghost.
                 let dup = walls[..n_walls].iter().any(|&o| {

@@ -77,11 +77,11 @@ fn free_outflow_does_not_reflect_uniform_flow() {
     );
 }
 
-/// A level boundary fills a basin and drains it: the level inside follows the boundary's.
+/// A level boundary fills a basin and drains it: the level inside follows the boundary's
+/// within 5 cm (the basin's response lags a ramp by about its crossing time, 35 s x 1.3 mm/s).
 #[test]
-#[ignore = "filling follows the stage within 6 cm, but the basin overfills by 0.15 m and drains \
-            late (0.45 m above the stage at the worst): the reservoir points at rest hold the \
-            water back when it should leave"]
+#[ignore = "the level follows the stage's rise and fall but sloshes: 0.18 m off at the worst \
+            (t = 900 s, draining late), 4 cm off at the end"]
 fn level_boundary_fills_and_drains_a_basin() {
     let json = r#"{"version":1,"dimensions":1,"duration_s":1200,
         "terrain":{"plane":{"extent":[0,100],"z0":0.0,"slope_x":0,"slope_y":0}},
@@ -101,7 +101,7 @@ fn level_boundary_fills_and_drains_a_basin() {
         worst = worst.max((level - stage(s.t)).abs());
     }
     let v = &out.summary.volume;
-    assert!(worst < 0.02, "level off the stage by {worst} m");
+    assert!(worst < 0.05, "level off the stage by {worst} m");
     assert!(v.error_pct.abs() < 1e-8);
     assert!(v.inflow_m3 > 40.0 && v.outflow_m3 > 30.0, "{v:?}");
 }
