@@ -215,6 +215,21 @@ pub struct Numerics {
     pub min_friction_depth_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stabilization: Option<Stabilization>,
+    /// Stop before `duration_s` once the flow is steady (an extension of the format).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_when_steady: Option<SteadyStop>,
+}
+
+/// `numerics.stop_when_steady`: the run stops at the first output time at which, over the last
+/// `window_s`, the water volume, the kinetic energy and every point gauge's depth and speed have
+/// each stayed within `tolerance` (relative) of their current value.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SteadyStop {
+    pub tolerance: f64,
+    /// Default: ten output intervals.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_s: Option<f64>,
 }
 
 impl Numerics {

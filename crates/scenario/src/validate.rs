@@ -535,5 +535,11 @@ fn numerics(n: &Numerics) -> Check {
     if let Some(d) = n.min_friction_depth_m {
         positive("numerics.min_friction_depth_m", d)?;
     }
+    if let Some(steady) = &n.stop_when_steady {
+        positive("numerics.stop_when_steady.tolerance", steady.tolerance)?;
+        if let Some(w) = steady.window_s {
+            positive("numerics.stop_when_steady.window_s", w)?;
+        }
+    }
     Ok(())
 }

@@ -28,7 +28,7 @@ const MAX_ROWS_PER_STEP: usize = 8;
 /// differ by this fraction.
 const LEVEL_HYSTERESIS: f64 = 0.02;
 /// Per step, the strip spacing moves this fraction of the way to the measured one.
-const STRIP_RELAXATION: f64 = 0.005;
+const STRIP_RELAXATION: f64 = 0.05;
 
 #[derive(Debug, Clone)]
 enum Kind {
@@ -83,6 +83,100 @@ pub(crate) struct OpenBoundaries {
     pub(crate) list: Vec<OpenBoundary>,
     spacing: f64,
     dim: u8,
+    /// Water that left through a free or (draining) level edge, carried on beyond it.
+    pub(crate) outfall: Outfall,
+}
+
+/// Particles that left through a free or draining level edge. They carry on beyond it at the
+/// velocity they left with, their depth frozen, until they are a kernel's reach outside: they
+/// complete the kernels of the water inside as the continuing flow would, with no seam and no
+/// mirror image closing in on its source. Their volume was booked as outflow when they left.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Outfall {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub density: Vec<f64>,
+    pub smoothing_length: Vec<f64>,
+    pub pressure: Vec<f64>,
+    pub bed_z: Vec<f64>,
+    /// The bed's slope where each left: the bed under it continues with that slope.
+    pub bed_slope: Vec<[f64; 2]>,
+    pub boundary: Vec<u16>,
+}
+
+impl OpenBoundaries {
+    /// Start every free edge's outfall as the strip of water next to it, copied outward by a
+    /// whole number of spacings: otherwise the edge starts as a cliff and sends a drawdown
+    /// wave upstream.
+    pub(crate) fn seed_outfalls(
+        &mut self,
+        sim_x: &[f64],
+        sim_y: &[f64],
+        state: &OutfallSource<'_>,
+        support_spacings: f64,
+    ) {
+        let reach = support_spacings.ceil() * self.spacing;
+        for (k, o) in self.list.iter().enumerate() {
+            if !matches!(o.kind, Kind::Free) {
+                continue;
+            }
+            for i in 0..sim_x.len() {
+                let (d, f) = o.project(sim_x[i], sim_y[i]);
+                if d >= 0.0 && d < reach && (-0.01..=1.01).contains(&f) {
+                    let out = &mut self.outfall;
+                    let (x, y) = (
+                        sim_x[i] - reach * o.inward[0],
+                        sim_y[i] - reach * o.inward[1],
+                    );
+                    let slope = state.bed_slope[i];
+                    out.x.push(x);
+                    out.y.push(y);
+                    out.vx.push(state.vx[i]);
+                    out.vy.push(state.vy[i]);
+                    out.mass.push(state.mass[i]);
+                    out.density.push(state.density[i]);
+                    out.smoothing_length.push(state.smoothing_length[i]);
+                    out.pressure.push(state.pressure[i]);
+                    out.bed_z.push(
+                        state.bed_z[i] + slope[0] * (x - sim_x[i]) + slope[1] * (y - sim_y[i]),
+                    );
+                    out.bed_slope.push(slope);
+                    out.boundary.push(k as u16);
+                }
+            }
+        }
+    }
+}
+
+/// The particle state an outfall is seeded from.
+pub(crate) struct OutfallSource<'a> {
+    pub vx: &'a [f64],
+    pub vy: &'a [f64],
+    pub mass: &'a [f64],
+    pub density: &'a [f64],
+    pub smoothing_length: &'a [f64],
+    pub pressure: &'a [f64],
+    pub bed_z: &'a [f64],
+    pub bed_slope: &'a [[f64; 2]],
+}
+
+impl Outfall {
+    fn swap_remove(&mut self, k: usize) {
+        self.x.swap_remove(k);
+        self.y.swap_remove(k);
+        self.vx.swap_remove(k);
+        self.vy.swap_remove(k);
+        self.mass.swap_remove(k);
+        self.density.swap_remove(k);
+        self.smoothing_length.swap_remove(k);
+        self.pressure.swap_remove(k);
+        self.bed_z.swap_remove(k);
+        self.bed_slope.swap_remove(k);
+        self.boundary.swap_remove(k);
+    }
 }
 
 /// A point of a level boundary's reservoir.
@@ -214,7 +308,12 @@ impl OpenBoundaries {
                 open
             })
             .collect();
-        OpenBoundaries { list, spacing, dim }
+        OpenBoundaries {
+            list,
+            spacing,
+            dim,
+            outfall: Outfall::default(),
+        }
     }
 
     pub(crate) fn is_empty(&self) -> bool {
@@ -288,17 +387,19 @@ impl OpenBoundaries {
     }
 
     /// How far each open boundary's strip of water is copied outward as ghosts: the smallest
-    /// whole number of particle spacings that covers `reach`, so the copy continues the water
-    /// across the edge without a seam. The spacing is the strip's, (m/ρ)^(1/D) averaged over
-    /// it, relaxed over about 200 steps: taken raw each step it made the copy jitter, and the
-    /// jitter fed back into the spacing.
+    /// whole number of the strip's particle spacings that covers the search reach of a particle
+    /// at that spacing (`support_spacings` x spacing), so the copy continues the water across
+    /// the edge without a seam. The spacing is the strip's, (m/ρ)^(1/D) averaged over it with weights that vanish at its ends,
+    /// relaxed over about 20 steps: taken raw each step it made the copy jitter, and the
+    /// jitter fed back into the spacing. (Tied to the largest search radius anywhere, the copy
+    /// jumped whenever a thin particle far away grew its h, and each jump was a shock.)
     pub(crate) fn ghost_shifts(
         &mut self,
         x: &[f64],
         y: &[f64],
         mass: &[f64],
         density: &[f64],
-        reach: f64,
+        support_spacings: f64,
     ) -> Vec<f64> {
         use rayon::prelude::*;
         let dim = self.dim;
@@ -306,36 +407,35 @@ impl OpenBoundaries {
         self.list
             .iter_mut()
             .map(|o| {
-                if matches!(o.kind, Kind::Outflow { .. }) {
-                    return reach;
-                }
-                if matches!(o.kind, Kind::Level { .. }) && o.filling {
-                    // Its reservoir completes the kernels instead.
+                if !matches!(o.kind, Kind::Inflow { .. }) {
+                    // An outflow is a wall, mirrored as one; a free or draining level edge
+                    // has its outfall, a filling level edge its reservoir.
                     return 0.0;
                 }
-                let near: Vec<f64> = (0..mass.len())
+                // Weighted by sin²(π d / reach), zero at both ends of the strip, so particles
+                // entering or leaving it do not make the estimate jump.
+                let reach = support_spacings * nominal;
+                let near: Vec<(f64, f64)> = (0..mass.len())
                     .into_par_iter()
                     .filter_map(|i| {
                         let (d, f) = o.project(x[i], y[i]);
                         (d >= 0.0 && d < reach && (-0.01..=1.01).contains(&f)).then(|| {
                             let area = mass[i] / density[i];
-                            if dim == 1 {
-                                area
-                            } else {
-                                area.sqrt()
-                            }
+                            let spacing = if dim == 1 { area } else { area.sqrt() };
+                            let w = (std::f64::consts::PI * d / reach).sin().powi(2);
+                            (w, spacing)
                         })
                     })
                     .collect();
                 if o.strip_spacing <= 0.0 {
                     o.strip_spacing = nominal;
                 }
-                if !near.is_empty() {
-                    let measured = near.iter().sum::<f64>() / near.len() as f64;
+                let weight: f64 = near.iter().map(|p| p.0).sum();
+                if weight > 0.0 {
+                    let measured = near.iter().map(|p| p.0 * p.1).sum::<f64>() / weight;
                     o.strip_spacing += STRIP_RELAXATION * (measured - o.strip_spacing);
                 }
-                let s = o.strip_spacing;
-                s * (reach / s).ceil()
+                o.strip_spacing * support_spacings.ceil()
             })
             .collect()
     }
@@ -488,7 +588,30 @@ impl Simulation {
         self.truncate_ghosts();
         let n = self.n;
         let rho_w = WATER_DENSITY;
-        // Particles that crossed a transmissive or level edge.
+        // The outfall carries on; what is a reach beyond its edge is gone.
+        let dt = t1 - t0;
+        let reach_spacings = 2.0 * self.support_margin() * self.params.smoothing_ratio;
+        {
+            let out = &mut self.open.outfall;
+            let list = &self.open.list;
+            let mut k = 0;
+            while k < out.x.len() {
+                out.x[k] += dt * out.vx[k];
+                out.y[k] += dt * out.vy[k];
+                out.bed_z[k] +=
+                    dt * (out.bed_slope[k][0] * out.vx[k] + out.bed_slope[k][1] * out.vy[k]);
+                let o = &list[out.boundary[k] as usize];
+                let (d, _) = o.project(out.x[k], out.y[k]);
+                let reach =
+                    reach_spacings.max(1.0) * out.smoothing_length[k] / self.params.smoothing_ratio;
+                if -d > reach {
+                    out.swap_remove(k);
+                } else {
+                    k += 1;
+                }
+            }
+        }
+        // Particles that crossed a free or level edge: booked, and on to the outfall.
         let mut keep = vec![true; n];
         let mut removed = false;
         for (i, k) in keep.iter_mut().enumerate() {
@@ -497,6 +620,19 @@ impl Simulation {
                 removed = true;
                 let volume = self.mass[i] / rho_w;
                 self.open.book_exit(b as usize, volume);
+                let out = &mut self.open.outfall;
+                out.x.push(self.x[i]);
+                out.y.push(self.y[i]);
+                out.vx.push(self.vx[i]);
+                out.vy.push(self.vy[i]);
+                out.mass.push(self.mass[i]);
+                out.density.push(self.density[i]);
+                out.smoothing_length.push(self.smoothing_length[i]);
+                out.pressure.push(self.pressure[i]);
+                let below = &self.bed_under[i];
+                out.bed_z.push(below.z);
+                out.bed_slope.push([below.dz_dx, below.dz_dy]);
+                out.boundary.push(b);
             }
         }
         let spacing = self.open.spacing;

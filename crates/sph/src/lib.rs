@@ -10,6 +10,7 @@ mod neighbours;
 mod observe;
 mod setup;
 mod sim;
+mod steady;
 mod walls;
 
 pub use sim::{Simulation, GRAVITY, WATER_DENSITY};
@@ -114,10 +115,23 @@ pub fn run(
     let mut status = "completed";
     let mut last_progress = Instant::now();
     let mut particle_steps = 0u64;
+    let mut particles_max = sim.particles();
+    let mut steady = scenario.numerics.stop_when_steady.as_ref().map(|stop| {
+        steady::SteadyMonitor::new(
+            stop,
+            prepared.output_interval_s,
+            scenario.output.wet_depth_m(),
+        )
+    });
+    if let Some(m) = steady.as_mut() {
+        let samples: Vec<GaugeSample> = gauges.iter().map(|g| g.samples[0]).collect();
+        m.record(0.0, sim.volume_m3(), sim.kinetic_energy_j(), &samples);
+    }
     for &target in &times[1..] {
         while sim.t < target {
             sim.step_towards(target, first_dt, pool)?;
             particle_steps += sim.particles() as u64;
+            particles_max = particles_max.max(sim.particles());
             pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
             if sim.steps % 64 == 0 && sim.has_invalid_state() {
                 return Err(SolverError::Diverged {
@@ -150,6 +164,18 @@ pub fn run(
             });
         }
         record(&sim, target, observer, &mut gauges);
+        if let Some(m) = steady.as_mut() {
+            let samples: Vec<GaugeSample> = gauges
+                .iter()
+                .map(|g| *g.samples.last().expect("just recorded"))
+                .collect();
+            if m.record(target, sim.volume_m3(), sim.kinetic_energy_j(), &samples)
+                && target < duration
+            {
+                status = "steady";
+                break;
+            }
+        }
     }
     let wall_s = started.elapsed().as_secs_f64();
     let summary = Summary {
@@ -157,7 +183,7 @@ pub fn run(
         simulated_s: sim.t,
         wall_s,
         steps: sim.steps,
-        particles_max: sim.particles(),
+        particles_max,
         particles_final: sim.particles(),
         particles_lost: 0,
         particle_steps_per_s: particle_steps as f64 / wall_s.max(1e-9),

@@ -80,16 +80,16 @@ pub struct Simulation {
     /// h^D ρ of each fluid particle, constant in time: h = (constant / ρ)^(1/D), so h follows
     /// the density from its initial value h0 = smoothing_ratio x spacing.
     smoothing_constant: Vec<f64>,
-    pressure: Vec<f64>,
+    pub(crate) pressure: Vec<f64>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
     /// Search radius 2 H of each point for this step.
     search_radius: Vec<f64>,
     /// Bed elevation under each point (a ghost carries its source's, so the mirrored surface is
     /// level with the real one).
-    bed_z: Vec<f64>,
+    pub(crate) bed_z: Vec<f64>,
     /// The bed under each fluid particle (elevation, slope, curvature), sampled once per step.
-    bed_under: Vec<BedSample>,
+    pub(crate) bed_under: Vec<BedSample>,
     // Fluid particles only.
     pub(crate) vx: Vec<f64>,
     pub(crate) vy: Vec<f64>,
@@ -176,6 +176,31 @@ impl Simulation {
             wall_reflections: 0,
             params,
         };
+        if !sim.open.is_empty() {
+            // Free edges start with the water continuing beyond them, before anything is
+            // summed: otherwise the first sums see a cliff there.
+            let samples: Vec<BedSample> =
+                (0..n).map(|i| sim.bed.sample(sim.x[i], sim.y[i])).collect();
+            let slopes: Vec<[f64; 2]> = samples.iter().map(|b| [b.dz_dx, b.dz_dy]).collect();
+            let bed_z: Vec<f64> = samples.iter().map(|b| b.z).collect();
+            let pressure = vec![GRAVITY / (2.0 * sim.params.density_per_depth); n];
+            let source = crate::boundaries::OutfallSource {
+                vx: &sim.vx,
+                vy: &sim.vy,
+                mass: &sim.mass,
+                density: &sim.density,
+                smoothing_length: &sim.smoothing_length,
+                pressure: &pressure,
+                bed_z: &bed_z,
+                bed_slope: &slopes,
+            };
+            sim.open.seed_outfalls(
+                &sim.x,
+                &sim.y,
+                &source,
+                2.0 * SEARCH_MARGIN * sim.params.smoothing_ratio,
+            );
+        }
         // ρ0 is the kernel sum at h0 on the initial lattice.
         sim.prepare_neighbours(0.0);
         let rho0: Vec<f64> = (0..n)
@@ -504,7 +529,7 @@ impl Simulation {
             &self.y[..n],
             &self.mass[..n],
             &self.density[..n],
-            reach,
+            2.0 * SEARCH_MARGIN * self.params.smoothing_ratio,
         );
         let shift = &shift;
         let walls = &self.walls;
@@ -579,6 +604,27 @@ impl Simulation {
             self.search_radius.push(2.0 * h0);
             self.bed_z.push(p.bed_z);
         }
+        // And the outfalls of free and draining level edges.
+        let out = &self.open.outfall;
+        for k in 0..out.x.len() {
+            self.x.push(out.x[k]);
+            self.y.push(out.y[k]);
+            self.ux.push(out.vx[k]);
+            self.uy.push(out.vy[k]);
+            self.mass.push(out.mass[k]);
+            self.density.push(out.density[k]);
+            self.smoothing_length.push(out.smoothing_length[k]);
+            self.pressure.push(out.pressure[k]);
+            self.velocity_gradient.push([0.0; 4]);
+            self.search_radius
+                .push(2.0 * SEARCH_MARGIN * out.smoothing_length[k]);
+            self.bed_z.push(out.bed_z[k]);
+        }
+    }
+
+    /// The neighbour search's margin over the smoothing length.
+    pub(crate) fn support_margin(&self) -> f64 {
+        SEARCH_MARGIN
     }
 
     /// Density and smoothing length by Newton–Raphson, each particle with its own h (gather),
@@ -852,8 +898,8 @@ impl Simulation {
         if j < self.n {
             (self.vx[j], self.vy[j])
         } else if j - self.n >= self.ghost_source.len() {
-            // A reservoir point: at rest.
-            (0.0, 0.0)
+            // A reservoir point (at rest) or an outfall point: as set for this step.
+            (self.ux[j], self.uy[j])
         } else {
             let k = j - self.n;
             let s = self.ghost_source[k] as usize;
@@ -864,6 +910,13 @@ impl Simulation {
     #[inline]
     pub(crate) fn kernel(&self) -> CubicSpline {
         self.kernel
+    }
+
+    /// Kinetic energy (J): Σ m |v|² / 2.
+    pub fn kinetic_energy_j(&self) -> f64 {
+        (0..self.n)
+            .map(|i| 0.5 * self.mass[i] * (self.vx[i].powi(2) + self.vy[i].powi(2)))
+            .sum()
     }
 
     /// Kinetic plus potential energy (J): Σ m (|v|²/2 + g b + g d / 2).

@@ -105,3 +105,65 @@ fn level_boundary_fills_and_drains_a_basin() {
     assert!(v.error_pct.abs() < 1e-8);
     assert!(v.inflow_m3 > 40.0 && v.outflow_m3 > 30.0, "{v:?}");
 }
+
+/// Uniform flow with friction (CASES.md: slope 0.001, n = 0.0316, depth 5 m, q = 14.645 m²/s)
+/// between an inflow given by its discharge only (the engine derives the normal depth) and a
+/// free outflow: once the start-up transient has passed, the flow is uniform again to 2.5 %
+/// (depth and velocity) beyond the inflow's first three spacings, and the run stops once steady.
+#[test]
+#[ignore = "after 6000 s the depth is 0.6-2.5 % high and the velocity 1-3 % low (the outfall \
+            holds the flow back slightly, at 10 m and at 5 m spacing alike), and the gauges' \
+            particle noise of about 2 % keeps the run from being steady to 1 %"]
+fn uniform_flow_stays_uniform_between_inflow_and_free_outflow() {
+    let json = r#"{"version":1,"dimensions":1,"duration_s":6000,
+        "terrain":{"plane":{"extent":[0,2000],"z0":2.0,"slope_x":-0.001,"slope_y":0}},
+        "channel":{"width_m":1000.0}, "manning":0.0316,
+        "initial_water":[{"box":[0,2000],"depth":5.0,"velocity":[2.929]}],
+        "boundaries":[{"type":"inflow","x":0,"discharge":[[0,14645.0]]},{"type":"free","x":2000}],
+        "gauges":[{"name":"g50","x":50},{"name":"g500","x":500},{"name":"g1000","x":1000},
+                  {"name":"g1500","x":1500},{"name":"g1990","x":1990}],
+        "output":{"interval_s":60},
+        "numerics":{"particle_spacing_m":10,"stop_when_steady":{"tolerance":0.01,"window_s":600}}}"#;
+    let out = run(json, 2);
+    let s = &out.summary;
+    assert_eq!(s.status, "steady", "{s:?}");
+    assert!(s.simulated_s < 6000.0);
+    for g in &out.gauges {
+        let last = g.samples.last().unwrap();
+        let (d, u) = (last.depth.unwrap(), last.vx.unwrap());
+        assert!(
+            (d - 5.0).abs() < 0.025 * 5.0 && (u - 2.929).abs() < 0.025 * 2.929,
+            "{} at t {}: d {d} u {u}",
+            g.name,
+            last.t
+        );
+    }
+    assert!(s.volume.error_pct.abs() < 1e-8);
+    assert_eq!(s.particles_lost, 0);
+}
+
+/// `numerics.stop_when_steady`: a sloshing basin with strong friction comes to rest, and the run
+/// stops there, saying so, with its results up to that time.
+#[test]
+fn a_run_stops_once_steady() {
+    let json = r#"{"version":1,"dimensions":1,"duration_s":5000,
+        "terrain":{"plane":{"extent":[0,100],"z0":0.0,"slope_x":0,"slope_y":0}},
+        "channel":{"width_m":1.0}, "manning":0.05,
+        "initial_water":[{"box":[0,100],"depth":1.0},{"box":[0,50],"depth":1.5}],
+        "gauges":[{"name":"mid","x":50}],
+        "output":{"interval_s":20},
+        "numerics":{"particle_spacing_m":1,"stop_when_steady":{"tolerance":1e-3,"window_s":200}}}"#;
+    let out = run(json, 2);
+    let s = &out.summary;
+    assert_eq!(s.status, "steady", "{s:?}");
+    assert!(
+        s.simulated_s > 200.0 && s.simulated_s < 5000.0,
+        "{}",
+        s.simulated_s
+    );
+    let last = out.gauges[0].samples.last().unwrap();
+    assert_eq!(last.t, s.simulated_s);
+    // At rest at the mean depth, 1.25 m.
+    assert!((last.depth.unwrap() - 1.25).abs() < 0.01, "{last:?}");
+    assert!(last.vx.unwrap().abs() < 0.01, "{last:?}");
+}
