@@ -604,15 +604,27 @@ impl Simulation {
             self.search_radius.push(2.0 * h0);
             self.bed_z.push(p.bed_z);
         }
-        // And the outfalls of free and draining level edges.
+        // And the outfalls of free and draining level edges. A level edge's outfall stands at
+        // the stage: that is what draws the water inside down to it.
         let out = &self.open.outfall;
         for k in 0..out.x.len() {
+            let stage = self.stage[out.boundary[k] as usize];
+            let (mass, density) = if stage.is_nan() {
+                (out.mass[k], out.density[k])
+            } else {
+                let depth = stage - out.bed_z[k];
+                if depth <= 0.0 {
+                    continue;
+                }
+                let density = dpd * depth;
+                (out.mass[k] * density / out.density[k], density)
+            };
             self.x.push(out.x[k]);
             self.y.push(out.y[k]);
             self.ux.push(out.vx[k]);
             self.uy.push(out.vy[k]);
-            self.mass.push(out.mass[k]);
-            self.density.push(out.density[k]);
+            self.mass.push(mass);
+            self.density.push(density);
             self.smoothing_length.push(out.smoothing_length[k]);
             self.pressure.push(out.pressure[k]);
             self.velocity_gradient.push([0.0; 4]);
