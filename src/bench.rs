@@ -1,13 +1,35 @@
-//! `floodsph bench`: solver throughput on a 2D dam break, with 1 and 2 threads.
+//! `floodsph bench`: solver throughput on a 2D wet dam break against particle count and threads.
 //!
-//! Each configuration runs a fixed number of steps several times; the median wall time gives the
-//! particle-steps per second. Peak memory is the process's high-water mark (VmHWM) divided by the
-//! particles, so run it alone (it counts everything the process holds).
+//! Each configuration (particle count x thread count) sets the basin up afresh, runs a fixed
+//! number of steps, and repeats; the median wall time of the steps alone (set-up excluded) gives
+//! the particle-steps per second. Memory per particle is the rise of the process's peak resident
+//! set (VmHWM, reset through /proc/self/clear_refs before each configuration) over what it held
+//! before, divided by the particles: everything one run allocates, transient buffers included.
+//! Run it alone on the machine: other processes share the cores.
 
 use anyhow::Context;
 use floodsph_scenario::{prepare, FileAccess};
 use floodsph_sph::Simulation;
 use std::time::Instant;
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// A smaller sweep that takes seconds (1e3 to 1e5 particles, 3 repetitions).
+    #[arg(long)]
+    pub quick: bool,
+    /// Particle counts, comma-separated (default 1000,10000,100000,1000000).
+    #[arg(long, value_delimiter = ',')]
+    pub particles: Vec<usize>,
+    /// Thread counts, comma-separated (default 1,2).
+    #[arg(long, value_delimiter = ',')]
+    pub threads: Vec<usize>,
+    /// Steps per run (default: about 4e6 particle-steps, between 10 and 400 steps).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Runs per configuration, the median is reported (default 5; 3 with --quick).
+    #[arg(long)]
+    pub repeats: Option<usize>,
+}
 
 /// A square basin, 100 m a side, half at 1 m and half at 0.5 m depth (a wet dam break).
 fn dam_break(particles: usize) -> String {
@@ -22,47 +44,144 @@ fn dam_break(particles: usize) -> String {
     )
 }
 
-fn peak_rss_bytes() -> Option<u64> {
+/// A field of /proc/self/status in bytes.
+fn status_bytes(field: &str) -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let line = status.lines().find(|l| l.starts_with(field))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
 }
 
-pub fn run(quick: bool) -> anyhow::Result<()> {
-    let (particles, steps, repeats) = if quick {
-        (20_000, 20, 3)
+/// Reset the peak resident set to the current one (Linux 4.0 and later); false if refused.
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let k = values.len();
+    if k % 2 == 1 {
+        values[k / 2]
     } else {
-        (100_000, 40, 5)
-    };
-    let scenario = floodsph_scenario::parse(&dam_break(particles)).context("bench scenario")?;
-    let prepared = prepare(&scenario, FileAccess::Denied).context("bench scenario")?;
-    println!("| threads | particles | steps | median wall (s) | particle-steps/s | peak memory / particle (B) |");
-    println!("|---|---|---|---|---|---|");
-    let mut rates = Vec::new();
-    for threads in [1usize, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()?;
-        let mut walls = Vec::new();
-        let mut n = 0;
-        for _ in 0..repeats {
-            let mut sim = Simulation::from_scenario(&prepared, &pool)?;
-            n = sim.particles();
-            let started = Instant::now();
-            for _ in 0..steps {
-                let dt = pool.install(|| sim.stable_dt());
-                pool.install(|| sim.step(dt));
-            }
-            walls.push(started.elapsed().as_secs_f64());
-        }
-        walls.sort_by(f64::total_cmp);
-        let median = walls[walls.len() / 2];
-        let rate = (n * steps) as f64 / median;
-        rates.push(rate);
-        let memory = peak_rss_bytes().map_or("?".into(), |b| format!("{:.0}", b as f64 / n as f64));
-        println!("| {threads} | {n} | {steps} | {median:.3} | {rate:.3e} | {memory} |");
+        0.5 * (values[k / 2 - 1] + values[k / 2])
     }
-    println!("\nspeed-up 1 -> 2 threads: {:.2}x", rates[1] / rates[0]);
+}
+
+struct Row {
+    threads: usize,
+    particles: usize,
+    steps: usize,
+    median_s: f64,
+    min_s: f64,
+    max_s: f64,
+    bytes_per_particle: Option<f64>,
+}
+
+impl Row {
+    fn rate(&self) -> f64 {
+        (self.particles * self.steps) as f64 / self.median_s
+    }
+}
+
+pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    let particles = if !args.particles.is_empty() {
+        args.particles.clone()
+    } else if args.quick {
+        vec![1_000, 10_000, 100_000]
+    } else {
+        vec![1_000, 10_000, 100_000, 1_000_000]
+    };
+    let threads = if args.threads.is_empty() {
+        vec![1, 2]
+    } else {
+        args.threads.clone()
+    };
+    let repeats = args
+        .repeats
+        .unwrap_or(if args.quick { 3 } else { 5 })
+        .max(1);
+    println!(
+        "2D wet dam break, 100 x 100 m basin; median of {repeats} runs per row (min..max in brackets)\n"
+    );
+    println!("| threads | particles | steps | median wall (s) | particle-steps/s | ns per particle-step | memory / particle (B) |");
+    println!("|---|---|---|---|---|---|---|");
+    let mut rows: Vec<Row> = Vec::new();
+    for &requested in &particles {
+        let scenario = floodsph_scenario::parse(&dam_break(requested)).context("bench scenario")?;
+        let prepared = prepare(&scenario, FileAccess::Denied).context("bench scenario")?;
+        let steps = args
+            .steps
+            .unwrap_or_else(|| (4_000_000 / requested.max(1)).clamp(10, 400));
+        for &t in &threads {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
+            let mut walls = Vec::with_capacity(repeats);
+            let mut n = 0;
+            let mut bytes = None;
+            for k in 0..repeats {
+                let before = status_bytes("VmRSS:");
+                let reset = reset_peak_rss();
+                let mut sim = Simulation::from_scenario(&prepared, &pool)?;
+                n = sim.particles();
+                let started = Instant::now();
+                for _ in 0..steps {
+                    let dt = pool.install(|| sim.stable_dt());
+                    pool.install(|| sim.step(dt));
+                }
+                walls.push(started.elapsed().as_secs_f64());
+                if k == 0 && reset {
+                    if let (Some(before), Some(peak)) = (before, status_bytes("VmHWM:")) {
+                        bytes = Some(peak.saturating_sub(before) as f64 / n as f64);
+                    }
+                }
+                drop(sim);
+            }
+            let (min_s, max_s) = walls
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(a, b), &w| (a.min(w), b.max(w)));
+            let row = Row {
+                threads: t,
+                particles: n,
+                steps,
+                median_s: median(&mut walls),
+                min_s,
+                max_s,
+                bytes_per_particle: bytes,
+            };
+            println!(
+                "| {} | {} | {} | {:.3} ({:.3}..{:.3}) | {:.3e} | {:.0} | {} |",
+                row.threads,
+                row.particles,
+                row.steps,
+                row.median_s,
+                row.min_s,
+                row.max_s,
+                row.rate(),
+                1e9 / row.rate(),
+                row.bytes_per_particle
+                    .map_or("?".into(), |b| format!("{b:.0}")),
+            );
+            rows.push(row);
+        }
+    }
+    // Speed-up from the fewest to the most threads, per particle count.
+    if let (Some(&lo), Some(&hi)) = (threads.iter().min(), threads.iter().max()) {
+        if lo != hi {
+            println!();
+            for &requested in &particles {
+                let find = |t: usize| {
+                    rows.iter().find(|r| {
+                        r.threads == t && r.particles.abs_diff(requested) * 10 < requested
+                    })
+                };
+                if let (Some(a), Some(b)) = (find(lo), find(hi)) {
+                    println!(
+                        "speed-up {lo} -> {hi} threads at {} particles: {:.2}x",
+                        a.particles,
+                        b.rate() / a.rate()
+                    );
+                }
+            }
+        }
+    }
     Ok(())
 }

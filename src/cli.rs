@@ -41,12 +41,8 @@ enum Command {
     },
     /// Check a scenario file without running it.
     Validate { file: PathBuf },
-    /// Measure solver throughput (particle-steps per second) with 1 and 2 threads.
-    Bench {
-        /// A smaller case that takes seconds.
-        #[arg(long)]
-        quick: bool,
-    },
+    /// Measure solver throughput (particle-steps per second) against particles and threads.
+    Bench(crate::bench::BenchArgs),
     /// Run the job service (HTTP API, job queue in SQLite, worker pool); see docs/service.md.
     Serve(floodsph_server::ServeArgs),
 }
@@ -70,7 +66,7 @@ pub fn main() -> ExitCode {
             threads,
             quiet,
         } => run(&file, &out, threads, quiet),
-        Command::Bench { quick } => crate::bench::run(quick),
+        Command::Bench(args) => crate::bench::run(&args),
         Command::Serve(args) => floodsph_server::serve_blocking(args).map_err(anyhow::Error::from),
         Command::Validate { file } => load(&file).map(|p| {
             println!(

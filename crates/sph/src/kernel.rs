@@ -41,8 +41,8 @@ impl CubicSpline {
         self.norm(h) * f
     }
 
-    /// ∂W/∂r (r, h), negative inside the support.
-    #[inline]
+    /// ∂W/∂r (r, h), negative inside the support (the reference for [`KernelAt`]).
+    #[cfg(test)]
     pub fn dw_dr(&self, r: f64, h: f64) -> f64 {
         let q = r / h;
         let f = if q <= 1.0 {
@@ -57,7 +57,7 @@ impl CubicSpline {
     }
 
     /// W and ∂W/∂r together (one branch).
-    #[inline]
+    #[cfg(test)]
     pub fn w_and_dw(&self, r: f64, h: f64) -> (f64, f64) {
         let q = r / h;
         let n = self.norm(h);
@@ -72,6 +72,72 @@ impl CubicSpline {
         } else {
             (0.0, 0.0)
         }
+    }
+}
+
+/// The kernel at one smoothing length, with its normalisations precomputed: pair loops then
+/// multiply instead of divide.
+#[derive(Debug, Clone, Copy)]
+pub struct KernelAt {
+    inv_h: f64,
+    /// σ / h^D.
+    w_norm: f64,
+    /// σ / h^(D+1).
+    dw_norm: f64,
+}
+
+impl CubicSpline {
+    /// The kernel at smoothing length `h`.
+    #[inline]
+    pub fn at(&self, h: f64) -> KernelAt {
+        let inv_h = 1.0 / h;
+        let w_norm = if self.dim == 1 {
+            self.sigma * inv_h
+        } else {
+            self.sigma * inv_h * inv_h
+        };
+        KernelAt {
+            inv_h,
+            w_norm,
+            dw_norm: w_norm * inv_h,
+        }
+    }
+}
+
+impl KernelAt {
+    /// W and ∂W/∂r at distance r (zero outside the support).
+    #[inline(always)]
+    pub fn w_and_dw(&self, r: f64) -> (f64, f64) {
+        let q = r * self.inv_h;
+        if q <= 1.0 {
+            (
+                self.w_norm * (1.0 - q * q * (1.5 - 0.75 * q)),
+                self.dw_norm * (q * (2.25 * q - 3.0)),
+            )
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            (
+                self.w_norm * 0.25 * t * t * t,
+                self.dw_norm * (-0.75 * t * t),
+            )
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// ∂W/∂r / r at distance r > 0 (zero outside the support): the factor of x_ij in ∇W.
+    #[inline(always)]
+    pub fn dw_dr_over_r(&self, r: f64, inv_r: f64) -> f64 {
+        let q = r * self.inv_h;
+        let f = if q <= 1.0 {
+            q * (2.25 * q - 3.0)
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            -0.75 * t * t
+        } else {
+            0.0
+        };
+        self.dw_norm * f * inv_r
     }
 }
 
@@ -113,6 +179,18 @@ mod tests {
                 assert!((fd - k.dw_dr(r, 1.0)).abs() < 1e-6, "dim {dim} r {r}");
                 let (w, dw) = k.w_and_dw(r, 1.0);
                 assert!((w - k.w(r, 1.0)).abs() < 1e-15 && (dw - k.dw_dr(r, 1.0)).abs() < 1e-15);
+                for h in [0.37, 1.0, 2.9] {
+                    let at = k.at(h);
+                    let (w, dw) = at.w_and_dw(r * h);
+                    let scale = k.w(0.0, h);
+                    assert!(
+                        (w - k.w(r * h, h)).abs() < 1e-14 * scale,
+                        "dim {dim} r {r} h {h}"
+                    );
+                    assert!((dw - k.dw_dr(r * h, h)).abs() < 1e-14 * scale / h);
+                    let f = at.dw_dr_over_r(r * h, 1.0 / (r * h));
+                    assert!((f - k.dw_dr(r * h, h) / (r * h)).abs() < 1e-14 * scale / (h * h * r));
+                }
             }
         }
     }

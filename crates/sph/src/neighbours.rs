@@ -8,8 +8,12 @@
 
 use rayon::prelude::*;
 
-/// Particles per parallel chunk when building lists.
-const CHUNK: usize = 512;
+/// Particles per block of neighbour lists: one parallel task, and one list buffer that is
+/// refilled in place every step (no allocation once the buffers have grown).
+pub const CHUNK: usize = 256;
+/// Cells per search radius: cells of half a radius make a query scan 5 x 5 cells of a quarter
+/// of the area each, about 30 % fewer candidates than 3 x 3 cells of a full radius.
+const CELLS_PER_RADIUS: usize = 2;
 
 #[derive(Debug, Default, Clone)]
 pub struct CellGrid {
@@ -19,8 +23,16 @@ pub struct CellGrid {
     pub ny: usize,
     /// Start of each cell's points in `points` (len nx * ny + 1).
     pub cell_start: Vec<u32>,
-    /// Point indices sorted by cell.
+    /// Point indices sorted by cell (stable: increasing index within a cell).
     pub points: Vec<u32>,
+    /// Scratch: the cell of each point, then the fill position of each cell.
+    cell_ids: Vec<u32>,
+    fill: Vec<u32>,
+    /// Coordinates and search radius of `points`, in the same order (filled by [`PointIndex`]):
+    /// a query streams through them instead of gathering from the particle arrays.
+    sorted_x: Vec<f64>,
+    sorted_y: Vec<f64>,
+    sorted_radius: Vec<f64>,
 }
 
 impl CellGrid {
@@ -40,22 +52,27 @@ impl CellGrid {
     }
 
     /// Build over the points `which` (all when `None`) with cell size `cell_size` (> 0).
+    /// The bounds and the cell of every point are found in parallel, the counting sort itself is
+    /// serial (a few operations per point).
+    #[inline(never)]
     pub fn build(&mut self, x: &[f64], y: &[f64], which: Option<&[u32]>, cell_size: f64) {
         let n = which.map_or(x.len(), |w| w.len());
         let index = |k: usize| which.map_or(k, |w| w[k] as usize);
-        let (mut x0, mut y0, mut x1, mut y1) = (
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        );
-        for k in 0..n {
-            let i = index(k);
-            x0 = x0.min(x[i]);
-            x1 = x1.max(x[i]);
-            y0 = y0.min(y[i]);
-            y1 = y1.max(y[i]);
-        }
+        let inf = f64::INFINITY;
+        let (mut x0, mut y0, mut x1, mut y1) = (0..n)
+            .into_par_iter()
+            .with_min_len(4096)
+            .fold(
+                || (inf, inf, -inf, -inf),
+                |(a, b, c, d), k| {
+                    let i = index(k);
+                    (a.min(x[i]), b.min(y[i]), c.max(x[i]), d.max(y[i]))
+                },
+            )
+            .reduce(
+                || (inf, inf, -inf, -inf),
+                |p, q| (p.0.min(q.0), p.1.min(q.1), p.2.max(q.2), p.3.max(q.3)),
+            );
         if n == 0 {
             (x0, y0, x1, y1) = (0.0, 0.0, 0.0, 0.0);
         }
@@ -73,11 +90,21 @@ impl CellGrid {
         }
         self.cell_size = size;
         let cells = self.nx * self.ny;
+        let mut cell_ids = std::mem::take(&mut self.cell_ids);
+        cell_ids.resize(n, 0);
+        {
+            let grid = &*self;
+            cell_ids
+                .par_iter_mut()
+                .with_min_len(4096)
+                .enumerate()
+                .for_each(|(k, c)| {
+                    let i = index(k);
+                    *c = grid.cell_of(x[i], y[i]) as u32;
+                });
+        }
         self.cell_start.clear();
         self.cell_start.resize(cells + 1, 0);
-        let cell_ids: Vec<u32> = (0..n)
-            .map(|k| self.cell_of(x[index(k)], y[index(k)]) as u32)
-            .collect();
         for &c in &cell_ids {
             self.cell_start[c as usize + 1] += 1;
         }
@@ -86,10 +113,54 @@ impl CellGrid {
         }
         self.points.clear();
         self.points.resize(n, 0);
-        let mut fill: Vec<u32> = self.cell_start[..cells].to_vec();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.cell_start[..cells]);
         for (k, &c) in cell_ids.iter().enumerate() {
-            self.points[fill[c as usize] as usize] = index(k) as u32;
-            fill[c as usize] += 1;
+            let slot = &mut self.fill[c as usize];
+            self.points[*slot as usize] = index(k) as u32;
+            *slot += 1;
+        }
+        self.cell_ids = cell_ids;
+    }
+
+    fn fill_sorted(&mut self, x: &[f64], y: &[f64], radius: &[f64]) {
+        let points = &self.points;
+        for (out, from) in [
+            (&mut self.sorted_x, x),
+            (&mut self.sorted_y, y),
+            (&mut self.sorted_radius, radius),
+        ] {
+            out.clear();
+            out.par_extend(
+                points
+                    .par_iter()
+                    .with_min_len(4096)
+                    .map(|&p| from[p as usize]),
+            );
+        }
+    }
+
+    /// Every point j in the cells within `rings` of (x, y) with |x - x_j| < max(r, radius_j).
+    #[inline]
+    fn for_each_within(&self, x: f64, y: f64, r: f64, rings: usize, f: &mut impl FnMut(u32)) {
+        let (cx, cy) = self.cell_coords(x, y);
+        let (c0, c1) = (cx.saturating_sub(rings), (cx + rings).min(self.nx - 1));
+        for j in cy.saturating_sub(rings)..=(cy + rings).min(self.ny - 1) {
+            let row = j * self.nx;
+            let a = self.cell_start[row + c0] as usize;
+            let b = self.cell_start[row + c1 + 1] as usize;
+            let candidates = self.sorted_x[a..b]
+                .iter()
+                .zip(&self.sorted_y[a..b])
+                .zip(&self.sorted_radius[a..b])
+                .zip(&self.points[a..b]);
+            for (((&xj, &yj), &rj), &p) in candidates {
+                let (dx, dy) = (x - xj, y - yj);
+                let reach = if rj > r { rj } else { r };
+                if dx * dx + dy * dy < reach * reach {
+                    f(p);
+                }
+            }
         }
     }
 
@@ -112,17 +183,20 @@ impl CellGrid {
 }
 
 /// Points on a hierarchy of grids: level k holds the points whose search radius is at most
-/// c·2^k (and more than c·2^(k-1)), on cells of that size, c being a typical radius. A query
-/// scans one ring of cells (more if its own radius is larger) on every level, so the few wide
-/// supports of thin water at fronts never widen every particle's search.
+/// R_k = c·2^k (and more than c·2^(k-1)), on cells of R_k / 2, c being a typical radius. A query
+/// of radius r scans the cells within max(r, R_k) on every level, so the few wide supports of
+/// thin water at fronts never widen every particle's search.
 #[derive(Debug, Default, Clone)]
 pub struct PointIndex {
     levels: Vec<CellGrid>,
+    /// R_k of each level.
+    reach: Vec<f64>,
     members: Vec<Vec<u32>>,
 }
 
 impl PointIndex {
     /// `radius[i]` is point i's search radius (2 H); `cell_size` the typical one.
+    #[inline(never)]
     pub fn build(&mut self, x: &[f64], y: &[f64], radius: &[f64], cell_size: f64) {
         for m in &mut self.members {
             m.clear();
@@ -139,70 +213,115 @@ impl PointIndex {
             self.members[level].push(i as u32);
         }
         self.levels.resize(self.members.len(), CellGrid::default());
+        self.reach.clear();
         for (k, grid) in self.levels.iter_mut().enumerate() {
-            grid.build(x, y, Some(&self.members[k]), cell_size * (1u64 << k) as f64);
+            let reach = cell_size * (1u64 << k) as f64;
+            self.reach.push(reach);
+            let which = if k == 0 && self.members[0].len() == radius.len() {
+                None
+            } else {
+                Some(&self.members[k][..])
+            };
+            grid.build(x, y, which, reach / CELLS_PER_RADIUS as f64);
+            grid.fill_sorted(x, y, radius);
+        }
+    }
+
+    /// Every point j with |(x, y) - x_j| < max(r, radius_j), level by level, cell by cell.
+    #[inline]
+    pub fn for_each_within(&self, x: f64, y: f64, r: f64, mut f: impl FnMut(u32)) {
+        for (grid, &reach) in self.levels.iter().zip(&self.reach) {
+            if grid.points.is_empty() {
+                continue;
+            }
+            let rings = (r.max(reach) / grid.cell_size).ceil() as usize;
+            grid.for_each_within(x, y, r, rings, &mut f);
         }
     }
 
     /// Every point j that may lie within max(r, radius_j) of (x, y) (and more).
     #[inline]
     pub fn for_each_candidate(&self, x: f64, y: f64, r: f64, mut f: impl FnMut(usize)) {
-        for grid in &self.levels {
-            let rings = ((r / grid.cell_size).ceil() as usize).max(1);
+        for (grid, &reach) in self.levels.iter().zip(&self.reach) {
+            if grid.points.is_empty() {
+                continue;
+            }
+            let rings = (r.max(reach) / grid.cell_size).ceil() as usize;
             grid.for_each_candidate(x, y, rings, &mut f);
         }
     }
 }
 
-/// Neighbour lists in CSR form for the first `n` points (the real particles).
+/// The lists of one block of `CHUNK` consecutive particles.
+#[derive(Debug, Default, Clone)]
+pub struct ListBlock {
+    /// Start of each particle's list in `list` (len CHUNK + 1 or fewer for the last block).
+    start: Vec<u32>,
+    /// Entries in use from each start (lists can be pruned in place).
+    len: Vec<u32>,
+    list: Vec<u32>,
+}
+
+impl ListBlock {
+    #[inline]
+    pub fn of(&self, k: usize) -> &[u32] {
+        let a = self.start[k] as usize;
+        &self.list[a..a + self.len[k] as usize]
+    }
+
+    /// Keep only the entries of particle k's list for which `keep` holds (order kept).
+    #[inline]
+    pub fn retain(&mut self, k: usize, mut keep: impl FnMut(u32) -> bool) {
+        let a = self.start[k] as usize;
+        let len = self.len[k] as usize;
+        let mut w = a;
+        for r in a..a + len {
+            let j = self.list[r];
+            if keep(j) {
+                self.list[w] = j;
+                w += 1;
+            }
+        }
+        self.len[k] = (w - a) as u32;
+    }
+}
+
+/// Neighbour lists for the first `n` points (the real particles), in blocks of `CHUNK`.
 #[derive(Debug, Default, Clone)]
 pub struct NeighbourLists {
-    pub start: Vec<u32>,
-    pub list: Vec<u32>,
+    pub blocks: Vec<ListBlock>,
 }
 
 impl NeighbourLists {
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
-        &self.list[self.start[i] as usize..self.start[i + 1] as usize]
+        self.blocks[i / CHUNK].of(i % CHUNK)
     }
 
     /// For each of the first `n` points, every point j (itself included) with
-    /// |x_i - x_j| < max(radius_i, radius_j).
+    /// |x_i - x_j| < max(radius_i, radius_j), in the order the index yields them.
+    #[inline(never)]
     pub fn build(&mut self, index: &PointIndex, x: &[f64], y: &[f64], radius: &[f64], n: usize) {
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
+        self.blocks
+            .resize_with(n.div_ceil(CHUNK), ListBlock::default);
+        self.blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, block)| {
                 let range = c * CHUNK..((c + 1) * CHUNK).min(n);
-                let mut counts = Vec::with_capacity(range.len());
-                let mut list = Vec::with_capacity(range.len() * 32);
+                block.start.clear();
+                block.len.clear();
+                block.list.clear();
                 for i in range {
-                    let before = list.len();
-                    let (xi, yi, ri) = (x[i], y[i], radius[i]);
-                    index.for_each_candidate(xi, yi, ri, |j| {
-                        let (dx, dy) = (xi - x[j], yi - y[j]);
-                        let r = ri.max(radius[j]);
-                        if dx * dx + dy * dy < r * r {
-                            list.push(j as u32);
-                        }
-                    });
-                    counts.push((list.len() - before) as u32);
+                    let before = block.list.len();
+                    block.start.push(before as u32);
+                    let list = &mut block.list;
+                    list.reserve(128);
+                    index.for_each_within(x[i], y[i], radius[i], |j| list.push(j));
+                    block.len.push((block.list.len() - before) as u32);
                 }
-                (counts, list)
-            })
-            .collect();
-        self.start.clear();
-        self.start.reserve(n + 1);
-        self.start.push(0);
-        self.list.clear();
-        let mut total = 0u32;
-        for (counts, list) in &chunks {
-            for &c in counts {
-                total += c;
-                self.start.push(total);
-            }
-            self.list.extend_from_slice(list);
-        }
+                block.start.push(block.list.len() as u32);
+            });
     }
 }
 

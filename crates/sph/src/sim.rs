@@ -10,7 +10,7 @@
 
 use crate::bed::{BedSample, BedSurface};
 use crate::kernel::CubicSpline;
-use crate::neighbours::{CellGrid, NeighbourLists, PointIndex};
+use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_scenario::{ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
@@ -68,6 +68,10 @@ pub struct Simulation {
     /// the density from its initial value h0 = smoothing_ratio x spacing.
     smoothing_constant: Vec<f64>,
     pressure: Vec<f64>,
+    /// Signal speed c + |u| of each point, for the stabilisation.
+    signal_speed: Vec<f64>,
+    /// Volume m / ρ of each point (area in 2D, length in 1D), after the density.
+    volume: Vec<f64>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
     /// Search radius 2 H of each point for this step.
@@ -93,6 +97,11 @@ pub struct Simulation {
     /// Index of every point (fluid and ghost) for the neighbour lists and the observers.
     pub(crate) cells: PointIndex,
     lists: NeighbourLists,
+    /// Reused buffers (reordering, the typical radius): no allocation per step once grown.
+    scratch_f64: Vec<f64>,
+    scratch_u32: Vec<u32>,
+    /// Ghosts found per block of particles (reused).
+    ghost_blocks: Vec<Vec<(u32, Mirror)>>,
     pub(crate) t: f64,
     pub(crate) steps: u64,
     /// Steps reflected at a wall (the particle would otherwise have crossed it).
@@ -136,6 +145,8 @@ impl Simulation {
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
+            signal_speed: vec![0.0; n],
+            volume: vec![0.0; n],
             velocity_gradient: vec![[0.0; 4]; n],
             search_radius: vec![0.0; n],
             bed_z: vec![0.0; n],
@@ -151,6 +162,9 @@ impl Simulation {
             sort_grid: CellGrid::default(),
             cells: PointIndex::default(),
             lists: NeighbourLists::default(),
+            scratch_f64: Vec::new(),
+            scratch_u32: Vec::new(),
+            ghost_blocks: Vec::new(),
             t: 0.0,
             steps: 0,
             wall_reflections: 0,
@@ -226,6 +240,7 @@ impl Simulation {
     }
 
     /// v ← (v + a Δt) / (1 + Δt g n² |v| / R^{4/3}) (friction point-implicit).
+    #[inline(never)]
     fn kick(&mut self, dt: f64) {
         let (ax, ay) = (&self.ax, &self.ay);
         let (x, y, density) = (&self.x, &self.y, &self.density);
@@ -241,6 +256,7 @@ impl Simulation {
             });
     }
 
+    #[inline(never)]
     fn predict_velocity(&mut self, dt: f64) {
         let n = self.n;
         self.ux.truncate(n);
@@ -260,6 +276,7 @@ impl Simulation {
     }
 
     /// x ← x + v Δt, reflected at walls.
+    #[inline(never)]
     fn drift(&mut self, dt: f64) {
         let n = self.n;
         self.x.truncate(n);
@@ -300,6 +317,7 @@ impl Simulation {
 
     /// Predict smoothing lengths from continuity, sort the particles along the cells, add the
     /// ghosts and build the neighbour lists.
+    #[inline(never)]
     fn prepare_neighbours(&mut self, dt: f64) {
         let n = self.n;
         let p = &self.params;
@@ -322,12 +340,13 @@ impl Simulation {
                 *rho = predicted;
             });
         self.truncate_ghosts();
-        let cell_size = typical(&self.search_radius[..n]);
+        let cell_size = typical(&self.search_radius[..n], &mut self.scratch_f64);
         // Sort the fluid particles along the cells so neighbours are close in memory.
         self.sort_grid
             .build(&self.x[..n], &self.y[..n], None, cell_size);
-        let order: Vec<u32> = self.sort_grid.points.clone();
+        let order = std::mem::take(&mut self.sort_grid.points);
         self.permute(&order);
+        self.sort_grid.points = order;
         self.add_ghosts();
         self.cells
             .build(&self.x, &self.y, &self.search_radius, cell_size);
@@ -335,6 +354,8 @@ impl Simulation {
             .build(&self.cells, &self.x, &self.y, &self.search_radius, n);
     }
 
+    /// Every per-point array that holds ghosts after the fluid particles during a step.
+    #[inline(never)]
     fn truncate_ghosts(&mut self) {
         let n = self.n;
         for v in [
@@ -344,14 +365,12 @@ impl Simulation {
             &mut self.uy,
             &mut self.mass,
             &mut self.density,
-        ] {
-            v.truncate(n);
-        }
-        for v in [
             &mut self.smoothing_length,
             &mut self.pressure,
             &mut self.search_radius,
             &mut self.bed_z,
+            &mut self.signal_speed,
+            &mut self.volume,
         ] {
             v.truncate(n);
         }
@@ -360,79 +379,127 @@ impl Simulation {
         self.ghost_mirror.clear();
     }
 
+    /// Every per-particle array that carries state from one step to the next (fluid particles
+    /// only, ghosts truncated), as f64 arrays, plus the particle ids. Code that reorders,
+    /// appends or removes particles goes through this list; the other per-particle arrays
+    /// (pressure, velocity gradients, bed samples, signal speeds) are recomputed every step and
+    /// resized to `n` by `permute`.
+    pub(crate) fn carried_arrays(&mut self) -> ([&mut Vec<f64>; 14], &mut Vec<u32>) {
+        (
+            [
+                &mut self.x,
+                &mut self.y,
+                &mut self.ux,
+                &mut self.uy,
+                &mut self.vx,
+                &mut self.vy,
+                &mut self.mass,
+                &mut self.density,
+                &mut self.smoothing_length,
+                &mut self.smoothing_constant,
+                &mut self.search_radius,
+                &mut self.ax,
+                &mut self.ay,
+                &mut self.drho_dt,
+            ],
+            &mut self.id,
+        )
+    }
+
+    /// Reorder the fluid particles: particle k becomes old particle `order[k]`. Gathers into
+    /// reused scratch buffers (swapped in), so no allocation once they have grown.
+    #[inline(never)]
     fn permute(&mut self, order: &[u32]) {
-        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
-            let out: Vec<T> = order.par_iter().map(|&k| v[k as usize]).collect();
-            *v = out;
+        let n = self.n;
+        let mut scratch = std::mem::take(&mut self.scratch_f64);
+        let mut scratch_id = std::mem::take(&mut self.scratch_u32);
+        let (arrays, id) = self.carried_arrays();
+        for v in arrays {
+            scratch.clear();
+            scratch.par_extend(order.par_iter().map(|&k| v[k as usize]));
+            std::mem::swap(v, &mut scratch);
         }
-        apply(&mut self.x, order);
-        apply(&mut self.y, order);
-        apply(&mut self.ux, order);
-        apply(&mut self.uy, order);
-        apply(&mut self.vx, order);
-        apply(&mut self.vy, order);
-        apply(&mut self.mass, order);
-        apply(&mut self.density, order);
-        apply(&mut self.smoothing_length, order);
-        apply(&mut self.smoothing_constant, order);
-        apply(&mut self.search_radius, order);
-        apply(&mut self.ax, order);
-        apply(&mut self.ay, order);
-        apply(&mut self.drho_dt, order);
-        apply(&mut self.id, order);
-        self.pressure.resize(self.n, 0.0);
-        self.velocity_gradient.resize(self.n, [0.0; 4]);
+        scratch_id.clear();
+        scratch_id.par_extend(order.par_iter().map(|&k| id[k as usize]));
+        std::mem::swap(id, &mut scratch_id);
+        self.scratch_f64 = scratch;
+        self.scratch_u32 = scratch_id;
+        self.pressure.resize(n, 0.0);
+        self.signal_speed.resize(n, 0.0);
+        self.volume.resize(n, 0.0);
+        self.velocity_gradient.resize(n, [0.0; 4]);
         let bed = &self.bed;
         let (x, y) = (&self.x, &self.y);
-        self.bed_under.resize(self.n, BedSample::default());
-        self.bed_under
-            .par_iter_mut()
+        self.bed_under.resize(n, BedSample::default());
+        self.bed_z.resize(n, 0.0);
+        (&mut self.bed_under[..], &mut self.bed_z[..])
+            .into_par_iter()
             .enumerate()
-            .for_each(|(i, b)| *b = bed.sample(x[i], y[i]));
-        self.bed_z.clear();
-        self.bed_z.extend(self.bed_under.iter().map(|b| b.z));
+            .for_each(|(i, (b, z))| {
+                *b = bed.sample(x[i], y[i]);
+                *z = b.z;
+            });
     }
 
     /// Mirror every particle near a wall. A ghost of j is needed by a particle i within
     /// 2 max(H_i, H_j) of it, and i is at least as far from the ghost as j is from the wall.
+    /// The walls are looked up in parallel, block by block into reused buffers; the ghosts are
+    /// then appended in particle order.
+    #[inline(never)]
     fn add_ghosts(&mut self) {
         let n = self.n;
-        let reach = self.search_radius[..n].iter().cloned().fold(0.0, f64::max);
+        let reach = self.search_radius[..n]
+            .par_iter()
+            .cloned()
+            .reduce(|| 0.0, f64::max);
         let walls = &self.walls;
         let (x, y) = (&self.x, &self.y);
-        let ghosts: Vec<(u32, Mirror)> = (0..n)
-            .into_par_iter()
-            .flat_map_iter(|i| {
+        self.ghost_blocks.resize_with(n.div_ceil(CHUNK), Vec::new);
+        self.ghost_blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, found)| {
+                found.clear();
                 let mut mirrors = [Mirror {
                     m: [0.0; 4],
                     t: [0.0; 2],
                 }; MAX_GHOSTS_PER_PARTICLE];
-                let k = walls.ghosts(x[i], y[i], reach, &mut mirrors);
-                (0..k).map(move |g| (i as u32, mirrors[g]))
-            })
-            .collect();
-        for (src, mirror) in ghosts {
-            let s = src as usize;
-            let (gx, gy) = mirror.point(self.x[s], self.y[s]);
-            let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
-            self.x.push(gx);
-            self.y.push(gy);
-            self.ux.push(gu);
-            self.uy.push(gv);
-            self.mass.push(self.mass[s]);
-            self.density.push(self.density[s]);
-            self.smoothing_length.push(self.smoothing_length[s]);
-            self.pressure.push(0.0);
-            self.velocity_gradient.push([0.0; 4]);
-            self.search_radius.push(self.search_radius[s]);
-            self.bed_z.push(self.bed_z[s]);
-            self.ghost_source.push(src);
-            self.ghost_mirror.push(mirror);
+                for s in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let k = walls.ghosts(x[s], y[s], reach, &mut mirrors);
+                    found.extend(mirrors[..k].iter().map(|m| (s as u32, *m)));
+                }
+            });
+        for block in &self.ghost_blocks {
+            for &(src, mirror) in block {
+                let s = src as usize;
+                let (gx, gy) = mirror.point(self.x[s], self.y[s]);
+                let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
+                self.x.push(gx);
+                self.y.push(gy);
+                self.ux.push(gu);
+                self.uy.push(gv);
+                self.mass.push(self.mass[s]);
+                self.density.push(self.density[s]);
+                self.smoothing_length.push(self.smoothing_length[s]);
+                self.pressure.push(0.0);
+                self.signal_speed.push(0.0);
+                self.volume.push(0.0);
+                self.velocity_gradient.push([0.0; 4]);
+                self.search_radius.push(self.search_radius[s]);
+                self.bed_z.push(self.bed_z[s]);
+                self.ghost_source.push(src);
+                self.ghost_mirror.push(mirror);
+            }
         }
     }
 
     /// Density and smoothing length by Newton–Raphson, each particle with its own h (gather),
     /// warm-started from the continuity prediction. Then the pressure term, and the ghosts' copies.
+    ///
+    /// The distances to the neighbours that the largest admissible support can reach are found
+    /// once and kept in a per-thread buffer; the iterations then sum over it (same pairs, same
+    /// order as over the list, so the result does not depend on the buffer).
+    #[inline(never)]
     fn compute_density(&mut self) {
         let n = self.n;
         let p = &self.params;
@@ -446,144 +513,187 @@ impl Simulation {
             &self.search_radius,
         );
         let constant = &self.smoothing_constant;
-        let start = &self.density;
-        let results: Vec<(f64, f64, f64)> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
-                let neighbours = lists.of(i);
-                let mut rho = start[i];
-                let mut h = smoothing_length_of(p, constant[i], rho).min(h_limit);
-                let (mut sum, mut alpha) = (rho, dim * rho);
-                for _ in 0..DENSITY_MAX_ITERATIONS {
-                    h = smoothing_length_of(p, constant[i], rho).min(h_limit);
-                    (sum, alpha) = (0.0, 0.0);
-                    for &j in neighbours {
-                        let j = j as usize;
-                        let r = norm(x[i] - x[j], y[i] - y[j]);
-                        if r < 2.0 * h {
-                            let (w, dw) = kernel.w_and_dw(r, h);
-                            sum += mass[j] * w;
-                            alpha -= mass[j] * r * dw;
-                        }
-                    }
-                    let residual = rho - sum;
-                    if residual.abs() <= DENSITY_TOLERANCE * rho || h >= h_limit {
-                        break;
-                    }
-                    let denominator = dim * residual + alpha;
-                    let next = if denominator > 0.0 {
-                        rho * (1.0 - dim * residual / denominator)
-                    } else {
-                        sum
-                    };
-                    rho = next.clamp(0.5 * rho, 2.0 * rho);
-                }
-                // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at its limit.
-                let omega = if h >= h_limit {
-                    1.0
-                } else {
-                    (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
-                };
-                (sum, h, omega)
-            })
-            .collect();
         let g = GRAVITY;
         let density_per_depth = p.density_per_depth;
         (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
             &mut self.pressure[..n],
-            &results[..],
         )
             .into_par_iter()
-            .for_each(|(rho, h, pressure, &(r, hh, omega))| {
-                *rho = r;
-                *h = hh;
-                *pressure = g / (2.0 * density_per_depth * omega);
+            .enumerate()
+            .for_each(|(i, (rho_out, h_out, pressure_out))| {
+                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                let reach = 2.0 * h_limit;
+                let (xi, yi) = (x[i], y[i]);
+                PAIRS.with_borrow_mut(|pairs| {
+                    pairs.clear();
+                    for &j in lists.of(i) {
+                        let j = j as usize;
+                        let r = norm(xi - x[j], yi - y[j]);
+                        if r < reach {
+                            pairs.push((r, mass[j]));
+                        }
+                    }
+                    let mut rho = *rho_out;
+                    let mut h;
+                    let (mut sum, mut alpha);
+                    let mut iterations = 0;
+                    loop {
+                        h = smoothing_length_of(p, constant[i], rho).min(h_limit);
+                        let at = kernel.at(h);
+                        let support = 2.0 * h;
+                        (sum, alpha) = (0.0, 0.0);
+                        for &(r, m) in pairs.iter() {
+                            if r < support {
+                                let (w, dw) = at.w_and_dw(r);
+                                sum += m * w;
+                                alpha -= m * r * dw;
+                            }
+                        }
+                        iterations += 1;
+                        let residual = rho - sum;
+                        if residual.abs() <= DENSITY_TOLERANCE * rho
+                            || h >= h_limit
+                            || iterations == DENSITY_MAX_ITERATIONS
+                        {
+                            break;
+                        }
+                        let denominator = dim * residual + alpha;
+                        let next = if denominator > 0.0 {
+                            rho * (1.0 - dim * residual / denominator)
+                        } else {
+                            sum
+                        };
+                        rho = next.clamp(0.5 * rho, 2.0 * rho);
+                    }
+                    // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at its limit.
+                    let omega = if h >= h_limit {
+                        1.0
+                    } else {
+                        (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
+                    };
+                    *rho_out = sum;
+                    *h_out = h;
+                    *pressure_out = g / (2.0 * density_per_depth * omega);
+                });
             });
-        for k in 0..self.ghost_source.len() {
-            let s = self.ghost_source[k] as usize;
-            let gi = n + k;
-            self.density[gi] = self.density[s];
-            self.smoothing_length[gi] = self.smoothing_length[s];
-            self.pressure[gi] = self.pressure[s];
-            self.mass[gi] = self.mass[s];
-        }
+        let (fluid, ghosts) = self.density.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        let (fluid, ghosts) = self.smoothing_length.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        let (fluid, ghosts) = self.pressure.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        let (fluid, ghosts) = self.mass.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+    }
+
+    /// Signal speed c + |u| and volume m / ρ of every point (ghosts included: a mirror keeps
+    /// |u|).
+    #[inline(never)]
+    fn compute_signal_speeds(&mut self) {
+        let g = GRAVITY;
+        let dpd = self.params.density_per_depth;
+        let (density, ux, uy, mass) = (&self.density, &self.ux, &self.uy, &self.mass);
+        let total = self.x.len();
+        self.signal_speed.resize(total, 0.0);
+        self.volume.resize(total, 0.0);
+        (&mut self.signal_speed[..], &mut self.volume[..])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(j, (c, v))| {
+                *c = (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]);
+                *v = mass[j] / density[j];
+            });
     }
 
     /// Corrected SPH velocity gradients for the MUSCL limiter: ∇u_i = B_i⁻¹ Σ V_j (u_j − u_i) ∇W,
     /// B_i = −Σ V_j ∇W ⊗ x_ij (identity where singular).
+    ///
+    /// The same sweep prunes each list to the pairs the force pass uses (0 < r < 2 max(h_i, h_j)),
+    /// dropping the search margin: each particle edits only its own list.
+    #[inline(never)]
     fn compute_velocity_gradients(&mut self) {
+        self.compute_signal_speeds();
         if self.params.stabilization != Stabilization::LaxFriedrichsMuscl {
             return;
         }
         let n = self.n;
         let kernel = self.kernel;
         let one_d = self.params.dim == 1;
-        let (x, y, ux, uy, mass, density, h, lists) = (
+        let (x, y, ux, uy, volume, h) = (
             &self.x,
             &self.y,
             &self.ux,
             &self.uy,
-            &self.mass,
-            &self.density,
+            &self.volume,
             &self.smoothing_length,
-            &self.lists,
         );
         self.velocity_gradient[..n]
-            .par_iter_mut()
+            .par_chunks_mut(CHUNK)
+            .zip(self.lists.blocks.par_iter_mut())
             .enumerate()
-            .for_each(|(i, grad)| {
-                let hi = h[i];
-                let mut b = [0.0; 4];
-                let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
-                for &j in lists.of(i) {
-                    let j = j as usize;
-                    let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
-                    let r = norm(dx, dy);
-                    if r == 0.0 || r >= 2.0 * hi {
-                        continue;
-                    }
-                    let f = kernel.dw_dr(r, hi) / r;
-                    let (wx, wy) = (f * dx, f * dy);
-                    let v = mass[j] / density[j];
-                    b[0] -= v * wx * dx;
-                    b[1] -= v * wx * dy;
-                    b[2] -= v * wy * dx;
-                    b[3] -= v * wy * dy;
-                    let (du, dv) = (ux[j] - ux[i], uy[j] - uy[i]);
-                    gu[0] += v * du * wx;
-                    gu[1] += v * du * wy;
-                    gv[0] += v * dv * wx;
-                    gv[1] += v * dv * wy;
+            .for_each(|(c, (grads, block))| {
+                for (k, grad) in grads.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let hi = h[i];
+                    let at = kernel.at(hi);
+                    let (xi, yi, ui, vi) = (x[i], y[i], ux[i], uy[i]);
+                    let mut b = [0.0; 4];
+                    let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
+                    block.retain(k, |j| {
+                        let j = j as usize;
+                        let (dx, dy) = (xi - x[j], yi - y[j]);
+                        let r2 = dx * dx + dy * dy;
+                        let r = r2.sqrt();
+                        if r == 0.0 {
+                            return false;
+                        }
+                        if r < 2.0 * hi {
+                            let f = at.dw_dr_over_r(r, 1.0 / r);
+                            let (wx, wy) = (f * dx, f * dy);
+                            let v = volume[j];
+                            b[0] -= v * wx * dx;
+                            b[1] -= v * wx * dy;
+                            b[2] -= v * wy * dx;
+                            b[3] -= v * wy * dy;
+                            let (du, dv) = (ux[j] - ui, uy[j] - vi);
+                            gu[0] += v * du * wx;
+                            gu[1] += v * du * wy;
+                            gv[0] += v * dv * wx;
+                            gv[1] += v * dv * wy;
+                            true
+                        } else {
+                            r < 2.0 * h[j]
+                        }
+                    });
+                    *grad = if one_d {
+                        if b[0].abs() > 1e-12 {
+                            [gu[0] / b[0], 0.0, 0.0, 0.0]
+                        } else {
+                            [gu[0], 0.0, 0.0, 0.0]
+                        }
+                    } else {
+                        let det = b[0] * b[3] - b[1] * b[2];
+                        if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
+                            // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
+                            let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
+                            let solve = |g: [f64; 2]| {
+                                [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]]
+                            };
+                            let (su, sv) = (solve(gu), solve(gv));
+                            [su[0], su[1], sv[0], sv[1]]
+                        } else {
+                            [gu[0], gu[1], gv[0], gv[1]]
+                        }
+                    };
                 }
-                *grad = if one_d {
-                    if b[0].abs() > 1e-12 {
-                        [gu[0] / b[0], 0.0, 0.0, 0.0]
-                    } else {
-                        [gu[0], 0.0, 0.0, 0.0]
-                    }
-                } else {
-                    let det = b[0] * b[3] - b[1] * b[2];
-                    if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
-                        // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
-                        let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
-                        let solve = |g: [f64; 2]| {
-                            [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]]
-                        };
-                        let (su, sv) = (solve(gu), solve(gv));
-                        [su[0], su[1], sv[0], sv[1]]
-                    } else {
-                        [gu[0], gu[1], gv[0], gv[1]]
-                    }
-                };
             });
-        for k in 0..self.ghost_source.len() {
-            let s = self.ghost_source[k] as usize;
-            self.velocity_gradient[n + k] =
-                self.ghost_mirror[k].gradient(self.velocity_gradient[s]);
-        }
+        let (fluid, ghosts) = self.velocity_gradient.split_at_mut(n);
+        let (sources, mirrors) = (&self.ghost_source, &self.ghost_mirror);
+        ghosts.par_iter_mut().enumerate().for_each(|(k, g)| {
+            *g = mirrors[k].gradient(fluid[sources[k] as usize]);
+        });
     }
 
     /// Accelerations: the symmetric internal force t with stabilisation, and the bed.
@@ -596,13 +706,15 @@ impl Simulation {
     /// to the particles' zeroth-moment error, whatever the bed's shape, steps included: a lake at
     /// rest stays at rest. A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
     /// ∇b in the bracket is G/g for the same reason; K is the bed interpolant's Hessian.
+    #[inline(never)]
     fn compute_forces(&mut self) {
         let kernel = self.kernel;
         let g = GRAVITY;
         let dpd = self.params.density_per_depth;
         let stabilization = self.params.stabilization;
         let bed_z = &self.bed_z;
-        let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed) = (
+        let volume = &self.volume;
+        let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed, signal_speed) = (
             &self.x,
             &self.y,
             &self.ux,
@@ -614,29 +726,34 @@ impl Simulation {
             &self.velocity_gradient,
             &self.lists,
             &self.bed_under,
+            &self.signal_speed,
         );
         (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (ax, ay, drho))| {
                 let (hi, pi) = (h[i], pressure[i]);
-                let ci = (g * density[i] / dpd).sqrt() + norm(ux[i], uy[i]);
+                let at_i = kernel.at(hi);
+                let (xi, yi, ui, vi) = (x[i], y[i], ux[i], uy[i]);
+                let (ci, rho_i, bi) = (signal_speed[i], density[i], bed_z[i]);
+                let gi = grad[i];
                 let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
                 let (mut bx, mut by) = (0.0, 0.0);
                 for &j in lists.of(i) {
                     let j = j as usize;
-                    let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
-                    let r = norm(dx, dy);
+                    let (dx, dy) = (xi - x[j], yi - y[j]);
+                    let r2 = dx * dx + dy * dy;
+                    let r = r2.sqrt();
                     let hj = h[j];
                     if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
                         continue;
                     }
-                    let fi = kernel.dw_dr(r, hi) / r;
-                    let fj = kernel.dw_dr(r, hj) / r;
-                    let (du, dv) = (ux[i] - ux[j], uy[i] - uy[j]);
-                    let cj = (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]);
-                    let signal = ci.max(cj);
-                    let mean_density = 0.5 * (density[i] + density[j]);
+                    let inv_r = 1.0 / r;
+                    let fi = at_i.dw_dr_over_r(r, inv_r);
+                    let fj = kernel.at(hj).dw_dr_over_r(r, inv_r);
+                    let (du, dv) = (ui - ux[j], vi - uy[j]);
+                    let signal = ci.max(signal_speed[j]);
+                    let mean_density = 0.5 * (rho_i + density[j]);
                     let eta = 0.1 * 0.5 * (hi + hj);
                     let pi_ij = match stabilization {
                         Stabilization::LaxFriedrichsMuscl => {
@@ -644,41 +761,39 @@ impl Simulation {
                                 if delta.abs() < 1e-12 {
                                     return 0.0;
                                 }
-                                let ri = (di[0] * dx + di[1] * dy) / delta;
-                                let rj = (dj[0] * dx + dj[1] * dy) / delta;
+                                let inv = 1.0 / delta;
+                                let ri = (di[0] * dx + di[1] * dy) * inv;
+                                let rj = (dj[0] * dx + dj[1] * dy) * inv;
                                 let phi = 0.5 * (ri.clamp(0.0, 1.0) + rj.clamp(0.0, 1.0));
                                 delta * (1.0 - phi)
                             };
-                            let (gi, gj) = (grad[i], grad[j]);
+                            let gj = grad[j];
                             let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
                             let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
-                            -signal * (su * dx + sv * dy)
-                                / (mean_density * (r * r + eta * eta).sqrt())
+                            -signal * (su * dx + sv * dy) / (mean_density * (r2 + eta * eta).sqrt())
                         }
                         Stabilization::ArtificialViscosity => {
                             let approach = du * dx + dv * dy;
                             if approach < 0.0 {
-                                let mu = 0.5 * (hi + hj) * approach / (r * r + eta * eta);
+                                let mu = 0.5 * (hi + hj) * approach / (r2 + eta * eta);
                                 -ARTIFICIAL_VISCOSITY * signal * mu / mean_density
                             } else {
                                 0.0
                             }
                         }
                     };
-                    let coef =
-                        mass[j] * ((pi + 0.5 * pi_ij) * fi + (pressure[j] + 0.5 * pi_ij) * fj);
+                    let (mj, pj) = (mass[j], pressure[j]);
+                    let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
                     tx += coef * dx;
                     ty += coef * dy;
-                    let bed_coef = dpd * mass[j] / density[j]
-                        * (bed_z[j] - bed_z[i])
-                        * (pi * fi + pressure[j] * fj);
+                    let bed_coef = dpd * volume[j] * (bed_z[j] - bi) * (pi * fi + pj * fj);
                     bx += bed_coef * dx;
                     by += bed_coef * dy;
-                    dr += mass[j] * (du * dx + dv * dy) * fi;
+                    dr += mj * (du * dx + dv * dy) * fi;
                 }
 
                 let b = &bed[i];
-                let (u, v) = (ux[i], uy[i]);
+                let (u, v) = (ui, vi);
                 let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
                 let (sx, sy) = (bx / g, by / g);
                 let slope2 = sx * sx + sy * sy;
@@ -749,15 +864,32 @@ fn smoothing_length_of(p: &Params, constant: f64, density: f64) -> f64 {
     h.min(p.max_smoothing_length)
 }
 
-/// A typical search radius (the 90th percentile) for the cell size: larger ones search more rings.
-fn typical(radius: &[f64]) -> f64 {
+/// A typical search radius for the cell size (the 90th percentile of at most about 4,096
+/// evenly strided samples): larger ones search more rings.
+fn typical(radius: &[f64], scratch: &mut Vec<f64>) -> f64 {
     if radius.is_empty() {
         return 1.0;
     }
-    let mut copy = radius.to_vec();
-    let k = (copy.len() * 9 / 10).min(copy.len() - 1);
-    let (_, v, _) = copy.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    let stride = (radius.len() / 4096).max(1);
+    scratch.clear();
+    scratch.extend(radius.iter().step_by(stride).copied());
+    let k = (scratch.len() * 9 / 10).min(scratch.len() - 1);
+    let (_, v, _) = scratch.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
     v.max(1e-12)
+}
+
+/// ghost k ← fluid[source k], in parallel.
+fn copy_to_ghosts(fluid: &[f64], ghosts: &mut [f64], source: &[u32]) {
+    ghosts
+        .par_iter_mut()
+        .with_min_len(1024)
+        .zip(source.par_iter())
+        .for_each(|(g, &s)| *g = fluid[s as usize]);
+}
+
+thread_local! {
+    /// Per-thread buffer of (distance, mass) pairs for the density iterations.
+    static PAIRS: std::cell::RefCell<Vec<(f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Manning friction as a point-implicit factor.

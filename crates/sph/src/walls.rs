@@ -338,12 +338,11 @@ impl Walls {
 
 impl PlanWalls {
     fn for_each_segment_near(&self, xa: f64, ya: f64, xb: f64, yb: f64, mut f: impl FnMut(usize)) {
-        let bx = |v: f64| {
-            (((v - self.origin[0]) / self.bin_size).floor().max(0.0) as usize).min(self.nx - 1)
-        };
-        let by = |v: f64| {
-            (((v - self.origin[1]) / self.bin_size).floor().max(0.0) as usize).min(self.ny - 1)
-        };
+        // Truncation of a non-negative value is its floor (and needs no libm call).
+        let bx =
+            |v: f64| (((v - self.origin[0]) / self.bin_size).max(0.0) as usize).min(self.nx - 1);
+        let by =
+            |v: f64| (((v - self.origin[1]) / self.bin_size).max(0.0) as usize).min(self.ny - 1);
         // Segments may sit in several bins: report each once (lists are short).
         let mut seen = [u32::MAX; 32];
         let mut n_seen = 0;
