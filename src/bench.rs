@@ -23,7 +23,7 @@ pub struct BenchArgs {
     /// Thread counts, comma-separated (default 1,2).
     #[arg(long, value_delimiter = ',')]
     pub threads: Vec<usize>,
-    /// Steps per run (default: about 4e6 particle-steps, between 10 and 400 steps).
+    /// Steps per run (default: about 2e6 particle-steps, between 10 and 200 steps).
     #[arg(long)]
     pub steps: Option<usize>,
     /// Runs per configuration, the median is reported (default 5; 3 with --quick).
@@ -52,6 +52,17 @@ fn status_bytes(field: &str) -> Option<u64> {
     Some(kb * 1024)
 }
 
+/// CPU time of the whole process (all threads, user + system), from /proc/self/stat, in
+/// seconds (clock ticks of 1/100 s, the Linux default).
+fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = fields.get(11)?.parse().ok()?;
+    let stime: f64 = fields.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
+}
+
 /// Reset the peak resident set to the current one (Linux 4.0 and later); false if refused.
 fn reset_peak_rss() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
@@ -74,6 +85,8 @@ struct Row {
     median_s: f64,
     min_s: f64,
     max_s: f64,
+    /// Median CPU time (all threads) per particle-step, ns.
+    cpu_ns: Option<f64>,
     bytes_per_particle: Option<f64>,
 }
 
@@ -103,18 +116,19 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     println!(
         "2D wet dam break, 100 x 100 m basin; median of {repeats} runs per row (min..max in brackets)\n"
     );
-    println!("| threads | particles | steps | median wall (s) | particle-steps/s | ns per particle-step | memory / particle (B) |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| threads | particles | steps | median wall (s) | particle-steps/s | wall ns per particle-step | CPU ns per particle-step | memory / particle (B) |");
+    println!("|---|---|---|---|---|---|---|---|");
     let mut rows: Vec<Row> = Vec::new();
     for &requested in &particles {
         let scenario = floodsph_scenario::parse(&dam_break(requested)).context("bench scenario")?;
         let prepared = prepare(&scenario, FileAccess::Denied).context("bench scenario")?;
         let steps = args
             .steps
-            .unwrap_or_else(|| (4_000_000 / requested.max(1)).clamp(10, 400));
+            .unwrap_or_else(|| (2_000_000 / requested.max(1)).clamp(10, 200));
         for &t in &threads {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
             let mut walls = Vec::with_capacity(repeats);
+            let mut cpus = Vec::with_capacity(repeats);
             let mut n = 0;
             let mut bytes = None;
             for k in 0..repeats {
@@ -123,11 +137,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 let mut sim = Simulation::from_scenario(&prepared, &pool)?;
                 n = sim.particles();
                 let started = Instant::now();
+                let cpu_before = process_cpu_s();
                 for _ in 0..steps {
                     let dt = pool.install(|| sim.stable_dt());
                     pool.install(|| sim.step(dt));
                 }
                 walls.push(started.elapsed().as_secs_f64());
+                if let (Some(a), Some(b)) = (cpu_before, process_cpu_s()) {
+                    cpus.push((b - a) * 1e9 / (n * steps) as f64);
+                }
                 if k == 0 && reset {
                     if let (Some(before), Some(peak)) = (before, status_bytes("VmHWM:")) {
                         bytes = Some(peak.saturating_sub(before) as f64 / n as f64);
@@ -145,10 +163,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 median_s: median(&mut walls),
                 min_s,
                 max_s,
+                cpu_ns: (cpus.len() == walls.len()).then(|| median(&mut cpus)),
                 bytes_per_particle: bytes,
             };
             println!(
-                "| {} | {} | {} | {:.3} ({:.3}..{:.3}) | {:.3e} | {:.0} | {} |",
+                "| {} | {} | {} | {:.3} ({:.3}..{:.3}) | {:.3e} | {:.0} | {} | {} |",
                 row.threads,
                 row.particles,
                 row.steps,
@@ -157,6 +176,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 row.max_s,
                 row.rate(),
                 1e9 / row.rate(),
+                row.cpu_ns.map_or("?".into(), |c| format!("{c:.0}")),
                 row.bytes_per_particle
                     .map_or("?".into(), |b| format!("{b:.0}")),
             );

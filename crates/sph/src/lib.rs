@@ -11,6 +11,8 @@ mod setup;
 mod sim;
 mod walls;
 
+#[doc(hidden)]
+pub use sim::Pass;
 pub use sim::{Simulation, GRAVITY, WATER_DENSITY};
 
 use floodsph_results::{GaugeSample, GaugeSeries, Grid, Summary, VolumeBalance};

@@ -140,12 +140,33 @@ impl CellGrid {
         }
     }
 
-    /// Every point j in the cells within `rings` of (x, y) with |x - x_j| < max(r, radius_j).
+    /// Every point j with |(x, y) - x_j| < max(r, radius_j), all of which lie within `reach`
+    /// (>= r): only the cells a disc of radius `reach` touches are scanned, row by row.
     #[inline]
-    fn for_each_within(&self, x: f64, y: f64, r: f64, rings: usize, f: &mut impl FnMut(u32)) {
-        let (cx, cy) = self.cell_coords(x, y);
-        let (c0, c1) = (cx.saturating_sub(rings), (cx + rings).min(self.nx - 1));
-        for j in cy.saturating_sub(rings)..=(cy + rings).min(self.ny - 1) {
+    fn for_each_within(&self, x: f64, y: f64, r: f64, reach: f64, f: &mut impl FnMut(u32)) {
+        // A hair wider than the disc, so rounding cannot drop a cell it touches.
+        let reach = reach * (1.0 + 1e-9);
+        let (ox, oy, cs) = (self.origin[0], self.origin[1], self.cell_size);
+        let (lo, hi) = ((y - reach - oy) / cs, (y + reach - oy) / cs);
+        if !(hi >= 0.0 && lo < self.ny as f64) {
+            return;
+        }
+        let (j0, j1) = (lo.max(0.0) as usize, (hi as usize).min(self.ny - 1));
+        for j in j0..=j1 {
+            let (y0, y1) = (oy + j as f64 * cs, oy + (j + 1) as f64 * cs);
+            let gap = if y < y0 {
+                y0 - y
+            } else if y > y1 {
+                y - y1
+            } else {
+                0.0
+            };
+            let half = (reach * reach - gap * gap).max(0.0).sqrt() * (1.0 + 1e-9);
+            let (lo, hi) = ((x - half - ox) / cs, (x + half - ox) / cs);
+            if !(hi >= 0.0 && lo < self.nx as f64) {
+                continue;
+            }
+            let (c0, c1) = (lo.max(0.0) as usize, (hi as usize).min(self.nx - 1));
             let row = j * self.nx;
             let a = self.cell_start[row + c0] as usize;
             let b = self.cell_start[row + c1 + 1] as usize;
@@ -201,6 +222,22 @@ impl PointIndex {
         for m in &mut self.members {
             m.clear();
         }
+        let largest = radius.par_iter().cloned().reduce(|| 0.0, f64::max);
+        if largest <= cell_size {
+            // One level holds every point (a near-uniform flow): no membership pass. Coarser
+            // levels left from earlier steps are emptied, their buffers kept.
+            if self.levels.is_empty() {
+                self.levels.push(CellGrid::default());
+            }
+            self.reach.clear();
+            for (k, grid) in self.levels.iter_mut().enumerate() {
+                self.reach.push(cell_size * (1u64 << k) as f64);
+                grid.points.clear();
+            }
+            self.levels[0].build(x, y, None, cell_size / CELLS_PER_RADIUS as f64);
+            self.levels[0].fill_sorted(x, y, radius);
+            return;
+        }
         for (i, &r) in radius.iter().enumerate() {
             let level = if r <= cell_size {
                 0
@@ -234,8 +271,7 @@ impl PointIndex {
             if grid.points.is_empty() {
                 continue;
             }
-            let rings = (r.max(reach) / grid.cell_size).ceil() as usize;
-            grid.for_each_within(x, y, r, rings, &mut f);
+            grid.for_each_within(x, y, r, r.max(reach), &mut f);
         }
     }
 

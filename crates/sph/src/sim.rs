@@ -505,10 +505,11 @@ impl Simulation {
         let p = &self.params;
         let kernel = self.kernel;
         let dim = p.dim as f64;
+        let total = self.x.len();
         let (x, y, mass, lists, radius) = (
-            &self.x,
-            &self.y,
-            &self.mass,
+            &self.x[..total],
+            &self.y[..total],
+            &self.mass[..total],
             &self.lists,
             &self.search_radius,
         );
@@ -621,13 +622,14 @@ impl Simulation {
         let n = self.n;
         let kernel = self.kernel;
         let one_d = self.params.dim == 1;
+        let total = self.x.len();
         let (x, y, ux, uy, volume, h) = (
-            &self.x,
-            &self.y,
-            &self.ux,
-            &self.uy,
-            &self.volume,
-            &self.smoothing_length,
+            &self.x[..total],
+            &self.y[..total],
+            &self.ux[..total],
+            &self.uy[..total],
+            &self.volume[..total],
+            &self.smoothing_length[..total],
         );
         self.velocity_gradient[..n]
             .par_chunks_mut(CHUNK)
@@ -712,21 +714,22 @@ impl Simulation {
         let g = GRAVITY;
         let dpd = self.params.density_per_depth;
         let stabilization = self.params.stabilization;
-        let bed_z = &self.bed_z;
-        let volume = &self.volume;
+        // Every point array cut to one length: one bounds check per neighbour serves them all.
+        let total = self.x.len();
+        let (bed_z, volume) = (&self.bed_z[..total], &self.volume[..total]);
         let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed, signal_speed) = (
-            &self.x,
-            &self.y,
-            &self.ux,
-            &self.uy,
-            &self.mass,
-            &self.density,
-            &self.smoothing_length,
-            &self.pressure,
-            &self.velocity_gradient,
+            &self.x[..total],
+            &self.y[..total],
+            &self.ux[..total],
+            &self.uy[..total],
+            &self.mass[..total],
+            &self.density[..total],
+            &self.smoothing_length[..total],
+            &self.pressure[..total],
+            &self.velocity_gradient[..total],
             &self.lists,
             &self.bed_under,
-            &self.signal_speed,
+            &self.signal_speed[..total],
         );
         (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..])
             .into_par_iter()
@@ -849,6 +852,31 @@ impl Simulation {
     }
 }
 
+/// One pass of a step, run alone by [`Simulation::bench_pass`].
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pass {
+    /// Reorder, ghosts, point index and neighbour lists (at zero time step).
+    Neighbours,
+    Density,
+    VelocityGradients,
+    Forces,
+}
+
+impl Simulation {
+    /// Run one pass of a step on the current state: for the benchmarks (crates/sph/benches),
+    /// not part of the solver's interface. The passes leave a consistent state behind.
+    #[doc(hidden)]
+    pub fn bench_pass(&mut self, pass: Pass) {
+        match pass {
+            Pass::Neighbours => self.prepare_neighbours(0.0),
+            Pass::Density => self.compute_density(),
+            Pass::VelocityGradients => self.compute_velocity_gradients(),
+            Pass::Forces => self.compute_forces(),
+        }
+    }
+}
+
 /// |(x, y)|. `f64::hypot` guards against overflow that cannot happen here, at several times
 /// the cost, and it sat in every pair loop.
 #[inline(always)]
@@ -864,8 +892,10 @@ fn smoothing_length_of(p: &Params, constant: f64, density: f64) -> f64 {
     h.min(p.max_smoothing_length)
 }
 
-/// A typical search radius for the cell size (the 90th percentile of at most about 4,096
-/// evenly strided samples): larger ones search more rings.
+/// The search radius the finest level of the point index is sized for: the largest one when
+/// they are all within 1.5 times the 90th percentile (a near-uniform flow then sits on one
+/// level, not split between two), else the 90th percentile, so the few wide supports of thin
+/// water do not widen every search. Percentiles from at most about 4,096 evenly strided samples.
 fn typical(radius: &[f64], scratch: &mut Vec<f64>) -> f64 {
     if radius.is_empty() {
         return 1.0;
@@ -874,7 +904,9 @@ fn typical(radius: &[f64], scratch: &mut Vec<f64>) -> f64 {
     scratch.clear();
     scratch.extend(radius.iter().step_by(stride).copied());
     let k = (scratch.len() * 9 / 10).min(scratch.len() - 1);
-    let (_, v, _) = scratch.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    let (_, &mut p90, _) = scratch.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    let largest = radius.par_iter().cloned().reduce(|| 0.0, f64::max);
+    let v = if largest <= 1.5 * p90 { largest } else { p90 };
     v.max(1e-12)
 }
 

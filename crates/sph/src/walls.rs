@@ -121,6 +121,9 @@ pub struct PlanWalls {
     ny: usize,
     bin_start: Vec<u32>,
     bin_segments: Vec<u32>,
+    /// Chebyshev distance, in bins, from each bin to the nearest bin holding a segment: a point
+    /// in a bin at distance k is at least (k - 1) bins from every wall.
+    clearance: Vec<u16>,
 }
 
 /// What the domain is, for inside tests.
@@ -263,6 +266,7 @@ impl Walls {
             bin_segments.extend_from_slice(b);
             bin_start.push(bin_segments.len() as u32);
         }
+        let clearance = chessboard_distance(nx, ny, |b| bin_start[b + 1] > bin_start[b]);
         Walls::Plan(PlanWalls {
             segments,
             origin: [xmin, ymin],
@@ -271,6 +275,7 @@ impl Walls {
             ny,
             bin_start,
             bin_segments,
+            clearance,
         })
     }
 
@@ -372,6 +377,13 @@ impl PlanWalls {
         radius: f64,
         out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
     ) -> usize {
+        // Far from every wall (most particles): no ghost, no segment lookup.
+        let bx = (((x - self.origin[0]) / self.bin_size).max(0.0) as usize).min(self.nx - 1);
+        let by = (((y - self.origin[1]) / self.bin_size).max(0.0) as usize).min(self.ny - 1);
+        let clear = self.clearance[by * self.nx + bx];
+        if clear >= 1 && (clear - 1) as f64 * self.bin_size >= radius {
+            return 0;
+        }
         let mut walls = [0usize; 4];
         let mut n_walls = 0;
         self.for_each_segment_near(x - radius, y - radius, x + radius, y + radius, |k| {
@@ -462,6 +474,44 @@ impl PlanWalls {
         // Still crossing after several reflections (a needle of a domain): stay put.
         (x0, y0, 0.0, 0.0)
     }
+}
+
+/// Chessboard (Chebyshev) distance transform of a grid of bins from the `occupied` ones, by
+/// the two-pass chamfer with unit weights (exact for this metric), saturating at u16::MAX.
+fn chessboard_distance(nx: usize, ny: usize, occupied: impl Fn(usize) -> bool) -> Vec<u16> {
+    let mut d: Vec<u16> = (0..nx * ny)
+        .map(|b| if occupied(b) { 0 } else { u16::MAX })
+        .collect();
+    let at = |d: &Vec<u16>, i: isize, j: isize| -> u16 {
+        if i < 0 || j < 0 || i >= nx as isize || j >= ny as isize {
+            u16::MAX
+        } else {
+            d[j as usize * nx + i as usize]
+        }
+    };
+    for j in 0..ny as isize {
+        for i in 0..nx as isize {
+            let m = [(-1, 0), (-1, -1), (0, -1), (1, -1)]
+                .iter()
+                .map(|&(di, dj)| at(&d, i + di, j + dj))
+                .min()
+                .unwrap_or(u16::MAX);
+            let b = j as usize * nx + i as usize;
+            d[b] = d[b].min(m.saturating_add(1));
+        }
+    }
+    for j in (0..ny as isize).rev() {
+        for i in (0..nx as isize).rev() {
+            let m = [(1, 0), (1, 1), (0, 1), (-1, 1)]
+                .iter()
+                .map(|&(di, dj)| at(&d, i + di, j + dj))
+                .min()
+                .unwrap_or(u16::MAX);
+            let b = j as usize * nx + i as usize;
+            d[b] = d[b].min(m.saturating_add(1));
+        }
+    }
+    d
 }
 
 /// Wall segments along the edges between cells inside the domain and cells outside it (or the
@@ -591,6 +641,47 @@ mod tests {
         let w = Walls::of(&Domain::Cells(g), 1.0);
         let (x, y, _, _) = w.constrain(0.5, 1.5, 1.2, 1.5, 1.0, 0.0);
         assert!((x - 0.8).abs() < 1e-12 && y == 1.5);
+    }
+
+    #[test]
+    fn chessboard_distance_is_exact() {
+        let (nx, ny) = (7, 5);
+        let occupied = |b: usize| b == 3 || b == 5 * 7 - 1;
+        let d = chessboard_distance(nx, ny, occupied);
+        for j in 0..ny {
+            for i in 0..nx {
+                let want = [(3usize, 0usize), (6, 4)]
+                    .iter()
+                    .map(|&(a, b)| i.abs_diff(a).max(j.abs_diff(b)))
+                    .min()
+                    .unwrap();
+                assert_eq!(d[j * nx + i] as usize, want, "bin ({i}, {j})");
+            }
+        }
+    }
+
+    #[test]
+    fn ghosts_far_from_walls_match_a_full_search() {
+        // The clearance shortcut gives the same mirrors as looking every wall up.
+        let w = rect();
+        let Walls::Plan(p) = &w else { unreachable!() };
+        let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
+        for k in 0..400 {
+            let (x, y) = (0.025 * k as f64, 0.0125 * k as f64);
+            for radius in [0.3, 1.0, 2.2] {
+                let n = w.ghosts(x, y, radius, &mut out);
+                let near = p
+                    .segments
+                    .iter()
+                    .filter(|s| {
+                        let (d, _) = s.project(x, y);
+                        d >= 0.0 && d < radius
+                    })
+                    .count();
+                let corners = if near == 2 { 1 } else { 0 };
+                assert_eq!(n, near + corners, "({x}, {y}) radius {radius}");
+            }
+        }
     }
 
     #[test]
