@@ -1,5 +1,6 @@
 //! Neighbour search: a cell grid rebuilt every step by a counting sort, and per-particle
-//! neighbour lists (CSR) that every pass of the step reuses.
+//! neighbour lists, in blocks of `CHUNK` particles whose buffers are refilled in place every
+//! step, that every pass of the step reuses (the gradient pass prunes them to the force pairs).
 //!
 //! Each particle's own smoothing length is respected: the cell size comes from a typical
 //! support, and the few particles whose support is wider (see [`PointIndex`]) are found through
