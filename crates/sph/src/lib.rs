@@ -13,6 +13,8 @@ mod sim;
 mod steady;
 mod walls;
 
+#[doc(hidden)]
+pub use sim::Pass;
 pub use sim::{Simulation, GRAVITY, WATER_DENSITY};
 
 use floodsph_results::{GaugeSample, GaugeSeries, Grid, Summary, VolumeBalance};

@@ -11,8 +11,8 @@
 use crate::bed::{BedSample, BedSurface};
 use crate::boundaries::{Emission, OpenBoundaries};
 use crate::kernel::CubicSpline;
-use crate::neighbours::{CellGrid, NeighbourLists, PointIndex};
-use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE, NO_LEVEL};
+use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
+use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_scenario::{ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
 
@@ -74,13 +74,15 @@ pub struct Simulation {
     uy: Vec<f64>,
     pub(crate) mass: Vec<f64>,
     pub(crate) density: Vec<f64>,
-    /// A ghost's density when set by a level boundary's stage (NaN: its source's).
-    ghost_density: Vec<f64>,
     pub(crate) smoothing_length: Vec<f64>,
     /// h^D ρ of each fluid particle, constant in time: h = (constant / ρ)^(1/D), so h follows
     /// the density from its initial value h0 = smoothing_ratio x spacing.
     smoothing_constant: Vec<f64>,
     pub(crate) pressure: Vec<f64>,
+    /// Signal speed c + |u| of each point, for the stabilisation.
+    signal_speed: Vec<f64>,
+    /// Volume m / ρ of each point (area in 2D, length in 1D), after the density.
+    volume: Vec<f64>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
     /// Search radius 2 H of each point for this step.
@@ -106,6 +108,11 @@ pub struct Simulation {
     /// Index of every point (fluid and ghost) for the neighbour lists and the observers.
     pub(crate) cells: PointIndex,
     lists: NeighbourLists,
+    /// Reused buffers (reordering, the typical radius): no allocation per step once grown.
+    scratch_f64: Vec<f64>,
+    scratch_u32: Vec<u32>,
+    /// Ghosts found per block of particles (reused).
+    ghost_blocks: Vec<Vec<(u32, Mirror)>>,
     pub(crate) t: f64,
     pub(crate) steps: u64,
     /// Steps reflected at a wall (the particle would otherwise have crossed it).
@@ -141,7 +148,6 @@ impl Simulation {
             exited: vec![None; n],
             end_time_s: prepared.scenario.duration_s,
             next_id: n as u32,
-            ghost_density: Vec::new(),
             n,
             ux: seed.vx.clone(),
             uy: seed.vy.clone(),
@@ -156,6 +162,8 @@ impl Simulation {
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
+            signal_speed: vec![0.0; n],
+            volume: vec![0.0; n],
             velocity_gradient: vec![[0.0; 4]; n],
             search_radius: vec![0.0; n],
             bed_z: vec![0.0; n],
@@ -171,6 +179,9 @@ impl Simulation {
             sort_grid: CellGrid::default(),
             cells: PointIndex::default(),
             lists: NeighbourLists::default(),
+            scratch_f64: Vec::new(),
+            scratch_u32: Vec::new(),
+            ghost_blocks: Vec::new(),
             t: 0.0,
             steps: 0,
             wall_reflections: 0,
@@ -274,6 +285,7 @@ impl Simulation {
     }
 
     /// v ← (v + a Δt) / (1 + Δt g n² |v| / R^{4/3}) (friction point-implicit).
+    #[inline(never)]
     fn kick(&mut self, dt: f64) {
         let (ax, ay) = (&self.ax, &self.ay);
         let (x, y, density) = (&self.x, &self.y, &self.density);
@@ -289,6 +301,7 @@ impl Simulation {
             });
     }
 
+    #[inline(never)]
     fn predict_velocity(&mut self, dt: f64) {
         let n = self.n;
         self.ux.truncate(n);
@@ -308,6 +321,7 @@ impl Simulation {
     }
 
     /// x ← x + v Δt, reflected at walls.
+    #[inline(never)]
     fn drift(&mut self, dt: f64) {
         let n = self.n;
         self.x.truncate(n);
@@ -357,6 +371,7 @@ impl Simulation {
 
     /// Predict smoothing lengths from continuity, sort the particles along the cells, add the
     /// ghosts and build the neighbour lists.
+    #[inline(never)]
     fn prepare_neighbours(&mut self, dt: f64) {
         let n = self.n;
         let p = &self.params;
@@ -379,12 +394,13 @@ impl Simulation {
                 *rho = predicted;
             });
         self.truncate_ghosts();
-        let cell_size = typical(&self.search_radius[..n]);
+        let cell_size = typical(&self.search_radius[..n], &mut self.scratch_f64);
         // Sort the fluid particles along the cells so neighbours are close in memory.
         self.sort_grid
             .build(&self.x[..n], &self.y[..n], None, cell_size);
-        let order: Vec<u32> = self.sort_grid.points.clone();
+        let order = std::mem::take(&mut self.sort_grid.points);
         self.permute(&order);
+        self.sort_grid.points = order;
         self.add_ghosts();
         self.cells
             .build(&self.x, &self.y, &self.search_radius, cell_size);
@@ -392,9 +408,10 @@ impl Simulation {
             .build(&self.cells, &self.x, &self.y, &self.search_radius, n);
     }
 
+    /// Every per-point array that holds ghosts after the fluid particles during a step.
+    #[inline(never)]
     pub(crate) fn truncate_ghosts(&mut self) {
         let n = self.n;
-        self.ghost_density.clear();
         for v in [
             &mut self.x,
             &mut self.y,
@@ -402,14 +419,12 @@ impl Simulation {
             &mut self.uy,
             &mut self.mass,
             &mut self.density,
-        ] {
-            v.truncate(n);
-        }
-        for v in [
             &mut self.smoothing_length,
             &mut self.pressure,
             &mut self.search_radius,
             &mut self.bed_z,
+            &mut self.signal_speed,
+            &mut self.volume,
         ] {
             v.truncate(n);
         }
@@ -418,37 +433,66 @@ impl Simulation {
         self.ghost_mirror.clear();
     }
 
+    /// Every per-particle array that carries state from one step to the next (fluid particles
+    /// only, ghosts truncated), as f64 arrays, plus the particle ids. Code that reorders,
+    /// appends or removes particles goes through this list; the other per-particle arrays
+    /// (pressure, velocity gradients, bed samples, signal speeds) are recomputed every step and
+    /// resized to `n` by `permute`.
+    pub(crate) fn carried_arrays(&mut self) -> ([&mut Vec<f64>; 14], &mut Vec<u32>) {
+        (
+            [
+                &mut self.x,
+                &mut self.y,
+                &mut self.ux,
+                &mut self.uy,
+                &mut self.vx,
+                &mut self.vy,
+                &mut self.mass,
+                &mut self.density,
+                &mut self.smoothing_length,
+                &mut self.smoothing_constant,
+                &mut self.search_radius,
+                &mut self.ax,
+                &mut self.ay,
+                &mut self.drho_dt,
+            ],
+            &mut self.id,
+        )
+    }
+
+    /// Reorder the fluid particles: particle k becomes old particle `order[k]`. Gathers into
+    /// reused scratch buffers (swapped in), so no allocation once they have grown.
+    #[inline(never)]
     fn permute(&mut self, order: &[u32]) {
-        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32]) {
-            let out: Vec<T> = order.par_iter().map(|&k| v[k as usize]).collect();
-            *v = out;
+        let n = self.n;
+        let mut scratch = std::mem::take(&mut self.scratch_f64);
+        let mut scratch_id = std::mem::take(&mut self.scratch_u32);
+        let (arrays, id) = self.carried_arrays();
+        for v in arrays {
+            scratch.clear();
+            scratch.par_extend(order.par_iter().map(|&k| v[k as usize]));
+            std::mem::swap(v, &mut scratch);
         }
-        apply(&mut self.x, order);
-        apply(&mut self.y, order);
-        apply(&mut self.ux, order);
-        apply(&mut self.uy, order);
-        apply(&mut self.vx, order);
-        apply(&mut self.vy, order);
-        apply(&mut self.mass, order);
-        apply(&mut self.density, order);
-        apply(&mut self.smoothing_length, order);
-        apply(&mut self.smoothing_constant, order);
-        apply(&mut self.search_radius, order);
-        apply(&mut self.ax, order);
-        apply(&mut self.ay, order);
-        apply(&mut self.drho_dt, order);
-        apply(&mut self.id, order);
-        self.pressure.resize(self.n, 0.0);
-        self.velocity_gradient.resize(self.n, [0.0; 4]);
+        scratch_id.clear();
+        scratch_id.par_extend(order.par_iter().map(|&k| id[k as usize]));
+        std::mem::swap(id, &mut scratch_id);
+        self.scratch_f64 = scratch;
+        self.scratch_u32 = scratch_id;
+        self.pressure.resize(n, 0.0);
+        self.signal_speed.resize(n, 0.0);
+        self.volume.resize(n, 0.0);
+        self.velocity_gradient.resize(n, [0.0; 4]);
         let bed = &self.bed;
         let (x, y) = (&self.x, &self.y);
-        self.bed_under.resize(self.n, BedSample::default());
-        self.bed_under
-            .par_iter_mut()
+        self.bed_under.resize(n, BedSample::default());
+        self.bed_z.resize(n, 0.0);
+        (&mut self.bed_under[..], &mut self.bed_z[..])
+            .into_par_iter()
             .enumerate()
-            .for_each(|(i, b)| *b = bed.sample(x[i], y[i]));
-        self.bed_z.clear();
-        self.bed_z.extend(self.bed_under.iter().map(|b| b.z));
+            .for_each(|(i, (b, z))| {
+                *b = bed.sample(x[i], y[i]);
+                *z = b.z;
+            });
     }
 
     /// Keep the fluid particles with `keep[i]` (ghosts must have been truncated).
@@ -521,9 +565,15 @@ impl Simulation {
 
     /// Mirror every particle near a wall. A ghost of j is needed by a particle i within
     /// 2 max(H_i, H_j) of it, and i is at least as far from the ghost as j is from the wall.
+    /// The walls are looked up in parallel, block by block into reused buffers; the ghosts are
+    /// then appended in particle order.
+    #[inline(never)]
     fn add_ghosts(&mut self) {
         let n = self.n;
-        let reach = self.search_radius[..n].iter().cloned().fold(0.0, f64::max);
+        let reach = self.search_radius[..n]
+            .par_iter()
+            .cloned()
+            .reduce(|| 0.0, f64::max);
         let shift = self.open.ghost_shifts(
             &self.x[..n],
             &self.y[..n],
@@ -534,58 +584,49 @@ impl Simulation {
         let shift = &shift;
         let walls = &self.walls;
         let (x, y) = (&self.x, &self.y);
-        let ghosts: Vec<(u32, Mirror)> = (0..n)
-            .into_par_iter()
-            .flat_map_iter(|i| {
+        self.ghost_blocks.resize_with(n.div_ceil(CHUNK), Vec::new);
+        self.ghost_blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, found)| {
+                found.clear();
                 let mut mirrors = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
-                let k = walls.ghosts(x[i], y[i], reach, shift, &mut mirrors);
-                (0..k).map(move |g| (i as u32, mirrors[g]))
-            })
-            .collect();
-        let dpd = self.params.density_per_depth;
-        for (src, mirror) in ghosts {
-            let s = src as usize;
-            // Across a level boundary the ghost stands at the stage (and is absent where the
-            // stage is below the bed).
-            let (gx, gy) = mirror.point(self.x[s], self.y[s]);
-            // A wall's ghost stands on its source's bed, so the mirrored surface is level with
-            // the real one; an open edge's copy continues the bed's slope, so the surface
-            // continues as it runs.
-            let bed_z = if mirror.m == [1.0, 0.0, 0.0, 1.0] {
-                let b = &self.bed_under[s];
-                b.z + b.dz_dx * (gx - self.x[s]) + b.dz_dy * (gy - self.y[s])
-            } else {
-                self.bed_z[s]
-            };
-            let density = if mirror.level != NO_LEVEL {
-                let depth = self.stage[mirror.level as usize] - bed_z;
-                if depth <= 0.0 {
-                    continue;
+                for s in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let k = walls.ghosts(x[s], y[s], reach, shift, &mut mirrors);
+                    found.extend(mirrors[..k].iter().map(|m| (s as u32, *m)));
                 }
-                dpd * depth
-            } else {
-                f64::NAN
-            };
-            let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
-            self.x.push(gx);
-            self.y.push(gy);
-            self.ux.push(gu);
-            self.uy.push(gv);
-            self.ghost_density.push(density);
-            if density.is_nan() {
+            });
+        let dpd = self.params.density_per_depth;
+        for block in &self.ghost_blocks {
+            for &(src, mirror) in block {
+                let s = src as usize;
+                let (gx, gy) = mirror.point(self.x[s], self.y[s]);
+                // A wall's ghost stands on its source's bed, so the mirrored surface is level
+                // with the real one; an open edge's copy continues the bed's slope, so the
+                // surface continues as it runs.
+                let bed_z = if mirror.m == [1.0, 0.0, 0.0, 1.0] {
+                    let b = &self.bed_under[s];
+                    b.z + b.dz_dx * (gx - self.x[s]) + b.dz_dy * (gy - self.y[s])
+                } else {
+                    self.bed_z[s]
+                };
+                let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
+                self.x.push(gx);
+                self.y.push(gy);
+                self.ux.push(gu);
+                self.uy.push(gv);
                 self.mass.push(self.mass[s]);
                 self.density.push(self.density[s]);
-            } else {
-                self.mass.push(self.mass[s] * density / self.density[s]);
-                self.density.push(density);
+                self.smoothing_length.push(self.smoothing_length[s]);
+                self.pressure.push(0.0);
+                self.signal_speed.push(0.0);
+                self.volume.push(0.0);
+                self.velocity_gradient.push([0.0; 4]);
+                self.search_radius.push(self.search_radius[s]);
+                self.bed_z.push(bed_z);
+                self.ghost_source.push(src);
+                self.ghost_mirror.push(mirror);
             }
-            self.smoothing_length.push(self.smoothing_length[s]);
-            self.pressure.push(0.0);
-            self.velocity_gradient.push([0.0; 4]);
-            self.search_radius.push(self.search_radius[s]);
-            self.bed_z.push(bed_z);
-            self.ghost_source.push(src);
-            self.ghost_mirror.push(mirror);
         }
         // Level boundaries' reservoirs, after the ghosts.
         let h0 = self.params.smoothing_ratio * self.params.spacing_m;
@@ -600,6 +641,8 @@ impl Simulation {
             self.density.push(density);
             self.smoothing_length.push(h0);
             self.pressure.push(GRAVITY / (2.0 * dpd));
+            self.signal_speed.push(0.0);
+            self.volume.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius.push(2.0 * h0);
             self.bed_z.push(p.bed_z);
@@ -627,6 +670,8 @@ impl Simulation {
             self.density.push(density);
             self.smoothing_length.push(out.smoothing_length[k]);
             self.pressure.push(out.pressure[k]);
+            self.signal_speed.push(0.0);
+            self.volume.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius
                 .push(2.0 * SEARCH_MARGIN * out.smoothing_length[k]);
@@ -641,163 +686,209 @@ impl Simulation {
 
     /// Density and smoothing length by Newton–Raphson, each particle with its own h (gather),
     /// warm-started from the continuity prediction. Then the pressure term, and the ghosts' copies.
+    ///
+    /// The distances to the neighbours that the largest admissible support can reach are found
+    /// once and kept in a per-thread buffer; the iterations then sum over it (same pairs, same
+    /// order as over the list, so the result does not depend on the buffer).
+    #[inline(never)]
     fn compute_density(&mut self) {
         let n = self.n;
         let p = &self.params;
         let kernel = self.kernel;
         let dim = p.dim as f64;
+        let total = self.x.len();
         let (x, y, mass, lists, radius) = (
-            &self.x,
-            &self.y,
-            &self.mass,
+            &self.x[..total],
+            &self.y[..total],
+            &self.mass[..total],
             &self.lists,
             &self.search_radius,
         );
         let constant = &self.smoothing_constant;
-        let start = &self.density;
-        let results: Vec<(f64, f64, f64)> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
-                let neighbours = lists.of(i);
-                let mut rho = start[i];
-                let mut h = smoothing_length_of(p, constant[i], rho).min(h_limit);
-                let (mut sum, mut alpha) = (rho, dim * rho);
-                for _ in 0..DENSITY_MAX_ITERATIONS {
-                    h = smoothing_length_of(p, constant[i], rho).min(h_limit);
-                    (sum, alpha) = (0.0, 0.0);
-                    for &j in neighbours {
-                        let j = j as usize;
-                        let r = norm(x[i] - x[j], y[i] - y[j]);
-                        if r < 2.0 * h {
-                            let (w, dw) = kernel.w_and_dw(r, h);
-                            sum += mass[j] * w;
-                            alpha -= mass[j] * r * dw;
-                        }
-                    }
-                    let residual = rho - sum;
-                    if residual.abs() <= DENSITY_TOLERANCE * rho || h >= h_limit {
-                        break;
-                    }
-                    let denominator = dim * residual + alpha;
-                    let next = if denominator > 0.0 {
-                        rho * (1.0 - dim * residual / denominator)
-                    } else {
-                        sum
-                    };
-                    rho = next.clamp(0.5 * rho, 2.0 * rho);
-                }
-                // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at its limit.
-                let omega = if h >= h_limit {
-                    1.0
-                } else {
-                    (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
-                };
-                (sum, h, omega)
-            })
-            .collect();
         let g = GRAVITY;
         let density_per_depth = p.density_per_depth;
         (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
             &mut self.pressure[..n],
-            &results[..],
         )
             .into_par_iter()
-            .for_each(|(rho, h, pressure, &(r, hh, omega))| {
-                *rho = r;
-                *h = hh;
-                *pressure = g / (2.0 * density_per_depth * omega);
+            .enumerate()
+            .for_each(|(i, (rho_out, h_out, pressure_out))| {
+                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                let reach = 2.0 * h_limit;
+                let (xi, yi) = (x[i], y[i]);
+                PAIRS.with_borrow_mut(|pairs| {
+                    pairs.clear();
+                    for &j in lists.of(i) {
+                        let j = j as usize;
+                        let r = norm(xi - x[j], yi - y[j]);
+                        if r < reach {
+                            pairs.push((r, mass[j]));
+                        }
+                    }
+                    let mut rho = *rho_out;
+                    let mut h;
+                    let (mut sum, mut alpha);
+                    let mut iterations = 0;
+                    loop {
+                        h = smoothing_length_of(p, constant[i], rho).min(h_limit);
+                        let at = kernel.at(h);
+                        let support = 2.0 * h;
+                        (sum, alpha) = (0.0, 0.0);
+                        for &(r, m) in pairs.iter() {
+                            if r < support {
+                                let (w, dw) = at.w_and_dw(r);
+                                sum += m * w;
+                                alpha -= m * r * dw;
+                            }
+                        }
+                        iterations += 1;
+                        let residual = rho - sum;
+                        if residual.abs() <= DENSITY_TOLERANCE * rho
+                            || h >= h_limit
+                            || iterations == DENSITY_MAX_ITERATIONS
+                        {
+                            break;
+                        }
+                        let denominator = dim * residual + alpha;
+                        let next = if denominator > 0.0 {
+                            rho * (1.0 - dim * residual / denominator)
+                        } else {
+                            sum
+                        };
+                        rho = next.clamp(0.5 * rho, 2.0 * rho);
+                    }
+                    // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at its limit.
+                    let omega = if h >= h_limit {
+                        1.0
+                    } else {
+                        (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
+                    };
+                    *rho_out = sum;
+                    *h_out = h;
+                    *pressure_out = g / (2.0 * density_per_depth * omega);
+                });
             });
-        for k in 0..self.ghost_source.len() {
-            let s = self.ghost_source[k] as usize;
-            let gi = n + k;
-            let fixed = self.ghost_density[k];
-            if fixed.is_nan() {
-                self.density[gi] = self.density[s];
-                self.mass[gi] = self.mass[s];
-            } else {
-                self.density[gi] = fixed;
-                self.mass[gi] = self.mass[s] * fixed / self.density[s];
-            }
-            self.smoothing_length[gi] = self.smoothing_length[s];
-            self.pressure[gi] = self.pressure[s];
-        }
+        let (fluid, ghosts) = self.density.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        let (fluid, ghosts) = self.smoothing_length.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        let (fluid, ghosts) = self.pressure.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        let (fluid, ghosts) = self.mass.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+    }
+
+    /// Signal speed c + |u| and volume m / ρ of every point (ghosts included: a mirror keeps
+    /// |u|).
+    #[inline(never)]
+    fn compute_signal_speeds(&mut self) {
+        let g = GRAVITY;
+        let dpd = self.params.density_per_depth;
+        let (density, ux, uy, mass) = (&self.density, &self.ux, &self.uy, &self.mass);
+        let total = self.x.len();
+        self.signal_speed.resize(total, 0.0);
+        self.volume.resize(total, 0.0);
+        (&mut self.signal_speed[..], &mut self.volume[..])
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(j, (c, v))| {
+                *c = (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]);
+                *v = mass[j] / density[j];
+            });
     }
 
     /// Corrected SPH velocity gradients for the MUSCL limiter: ∇u_i = B_i⁻¹ Σ V_j (u_j − u_i) ∇W,
     /// B_i = −Σ V_j ∇W ⊗ x_ij (identity where singular).
+    ///
+    /// The same sweep prunes each list to the pairs the force pass uses (0 < r < 2 max(h_i, h_j)),
+    /// dropping the search margin: each particle edits only its own list.
+    #[inline(never)]
     fn compute_velocity_gradients(&mut self) {
+        self.compute_signal_speeds();
         if self.params.stabilization != Stabilization::LaxFriedrichsMuscl {
             return;
         }
         let n = self.n;
         let kernel = self.kernel;
         let one_d = self.params.dim == 1;
-        let (x, y, ux, uy, mass, density, h, lists) = (
-            &self.x,
-            &self.y,
-            &self.ux,
-            &self.uy,
-            &self.mass,
-            &self.density,
-            &self.smoothing_length,
-            &self.lists,
+        let total = self.x.len();
+        let (x, y, ux, uy, volume, h) = (
+            &self.x[..total],
+            &self.y[..total],
+            &self.ux[..total],
+            &self.uy[..total],
+            &self.volume[..total],
+            &self.smoothing_length[..total],
         );
         self.velocity_gradient[..n]
-            .par_iter_mut()
+            .par_chunks_mut(CHUNK)
+            .zip(self.lists.blocks.par_iter_mut())
             .enumerate()
-            .for_each(|(i, grad)| {
-                let hi = h[i];
-                let mut b = [0.0; 4];
-                let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
-                for &j in lists.of(i) {
-                    let j = j as usize;
-                    let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
-                    let r = norm(dx, dy);
-                    if r == 0.0 || r >= 2.0 * hi {
-                        continue;
-                    }
-                    let f = kernel.dw_dr(r, hi) / r;
-                    let (wx, wy) = (f * dx, f * dy);
-                    let v = mass[j] / density[j];
-                    b[0] -= v * wx * dx;
-                    b[1] -= v * wx * dy;
-                    b[2] -= v * wy * dx;
-                    b[3] -= v * wy * dy;
-                    let (du, dv) = (ux[j] - ux[i], uy[j] - uy[i]);
-                    gu[0] += v * du * wx;
-                    gu[1] += v * du * wy;
-                    gv[0] += v * dv * wx;
-                    gv[1] += v * dv * wy;
+            .for_each(|(c, (grads, block))| {
+                for (k, grad) in grads.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let hi = h[i];
+                    let at = kernel.at(hi);
+                    let (xi, yi, ui, vi) = (x[i], y[i], ux[i], uy[i]);
+                    let mut b = [0.0; 4];
+                    let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
+                    block.retain(k, |j| {
+                        let j = j as usize;
+                        let (dx, dy) = (xi - x[j], yi - y[j]);
+                        let r2 = dx * dx + dy * dy;
+                        let r = r2.sqrt();
+                        if r == 0.0 {
+                            return false;
+                        }
+                        if r < 2.0 * hi {
+                            let f = at.dw_dr_over_r(r, 1.0 / r);
+                            let (wx, wy) = (f * dx, f * dy);
+                            let v = volume[j];
+                            b[0] -= v * wx * dx;
+                            b[1] -= v * wx * dy;
+                            b[2] -= v * wy * dx;
+                            b[3] -= v * wy * dy;
+                            let (du, dv) = (ux[j] - ui, uy[j] - vi);
+                            gu[0] += v * du * wx;
+                            gu[1] += v * du * wy;
+                            gv[0] += v * dv * wx;
+                            gv[1] += v * dv * wy;
+                            true
+                        } else {
+                            r < 2.0 * h[j]
+                        }
+                    });
+                    *grad = if one_d {
+                        if b[0].abs() > 1e-12 {
+                            [gu[0] / b[0], 0.0, 0.0, 0.0]
+                        } else {
+                            [gu[0], 0.0, 0.0, 0.0]
+                        }
+                    } else {
+                        let det = b[0] * b[3] - b[1] * b[2];
+                        if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
+                            // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
+                            let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
+                            let solve = |g: [f64; 2]| {
+                                [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]]
+                            };
+                            let (su, sv) = (solve(gu), solve(gv));
+                            [su[0], su[1], sv[0], sv[1]]
+                        } else {
+                            [gu[0], gu[1], gv[0], gv[1]]
+                        }
+                    };
                 }
-                *grad = if one_d {
-                    if b[0].abs() > 1e-12 {
-                        [gu[0] / b[0], 0.0, 0.0, 0.0]
-                    } else {
-                        [gu[0], 0.0, 0.0, 0.0]
-                    }
-                } else {
-                    let det = b[0] * b[3] - b[1] * b[2];
-                    if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
-                        // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
-                        let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
-                        let solve = |g: [f64; 2]| {
-                            [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]]
-                        };
-                        let (su, sv) = (solve(gu), solve(gv));
-                        [su[0], su[1], sv[0], sv[1]]
-                    } else {
-                        [gu[0], gu[1], gv[0], gv[1]]
-                    }
-                };
             });
-        for k in 0..self.ghost_source.len() {
-            let s = self.ghost_source[k] as usize;
-            self.velocity_gradient[n + k] =
-                self.ghost_mirror[k].gradient(self.velocity_gradient[s]);
-        }
+        let (fluid, ghosts) = self.velocity_gradient.split_at_mut(n);
+        let (sources, mirrors) = (&self.ghost_source, &self.ghost_mirror);
+        // Only the mirrored ghosts: reservoir and outfall points after them keep a zero gradient.
+        let ghosts = &mut ghosts[..sources.len()];
+        ghosts.par_iter_mut().enumerate().for_each(|(k, g)| {
+            *g = mirrors[k].gradient(fluid[sources[k] as usize]);
+        });
     }
 
     /// Accelerations: the symmetric internal force t with stabilisation, and the bed.
@@ -810,47 +901,55 @@ impl Simulation {
     /// to the particles' zeroth-moment error, whatever the bed's shape, steps included: a lake at
     /// rest stays at rest. A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
     /// ∇b in the bracket is G/g for the same reason; K is the bed interpolant's Hessian.
+    #[inline(never)]
     fn compute_forces(&mut self) {
         let kernel = self.kernel;
         let g = GRAVITY;
         let dpd = self.params.density_per_depth;
         let stabilization = self.params.stabilization;
-        let bed_z = &self.bed_z;
-        let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed) = (
-            &self.x,
-            &self.y,
-            &self.ux,
-            &self.uy,
-            &self.mass,
-            &self.density,
-            &self.smoothing_length,
-            &self.pressure,
-            &self.velocity_gradient,
+        // Every point array cut to one length: one bounds check per neighbour serves them all.
+        let total = self.x.len();
+        let (bed_z, volume) = (&self.bed_z[..total], &self.volume[..total]);
+        let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed, signal_speed) = (
+            &self.x[..total],
+            &self.y[..total],
+            &self.ux[..total],
+            &self.uy[..total],
+            &self.mass[..total],
+            &self.density[..total],
+            &self.smoothing_length[..total],
+            &self.pressure[..total],
+            &self.velocity_gradient[..total],
             &self.lists,
             &self.bed_under,
+            &self.signal_speed[..total],
         );
         (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (ax, ay, drho))| {
                 let (hi, pi) = (h[i], pressure[i]);
-                let ci = (g * density[i] / dpd).sqrt() + norm(ux[i], uy[i]);
+                let at_i = kernel.at(hi);
+                let (xi, yi, ui, vi) = (x[i], y[i], ux[i], uy[i]);
+                let (ci, rho_i, bi) = (signal_speed[i], density[i], bed_z[i]);
+                let gi = grad[i];
                 let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
                 let (mut bx, mut by) = (0.0, 0.0);
                 for &j in lists.of(i) {
                     let j = j as usize;
-                    let (dx, dy) = (x[i] - x[j], y[i] - y[j]);
-                    let r = norm(dx, dy);
+                    let (dx, dy) = (xi - x[j], yi - y[j]);
+                    let r2 = dx * dx + dy * dy;
+                    let r = r2.sqrt();
                     let hj = h[j];
                     if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
                         continue;
                     }
-                    let fi = kernel.dw_dr(r, hi) / r;
-                    let fj = kernel.dw_dr(r, hj) / r;
-                    let (du, dv) = (ux[i] - ux[j], uy[i] - uy[j]);
-                    let cj = (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]);
-                    let signal = ci.max(cj);
-                    let mean_density = 0.5 * (density[i] + density[j]);
+                    let inv_r = 1.0 / r;
+                    let fi = at_i.dw_dr_over_r(r, inv_r);
+                    let fj = kernel.at(hj).dw_dr_over_r(r, inv_r);
+                    let (du, dv) = (ui - ux[j], vi - uy[j]);
+                    let signal = ci.max(signal_speed[j]);
+                    let mean_density = 0.5 * (rho_i + density[j]);
                     let eta = 0.1 * 0.5 * (hi + hj);
                     let pi_ij = match stabilization {
                         Stabilization::LaxFriedrichsMuscl => {
@@ -858,41 +957,39 @@ impl Simulation {
                                 if delta.abs() < 1e-12 {
                                     return 0.0;
                                 }
-                                let ri = (di[0] * dx + di[1] * dy) / delta;
-                                let rj = (dj[0] * dx + dj[1] * dy) / delta;
+                                let inv = 1.0 / delta;
+                                let ri = (di[0] * dx + di[1] * dy) * inv;
+                                let rj = (dj[0] * dx + dj[1] * dy) * inv;
                                 let phi = 0.5 * (ri.clamp(0.0, 1.0) + rj.clamp(0.0, 1.0));
                                 delta * (1.0 - phi)
                             };
-                            let (gi, gj) = (grad[i], grad[j]);
+                            let gj = grad[j];
                             let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
                             let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
-                            -signal * (su * dx + sv * dy)
-                                / (mean_density * (r * r + eta * eta).sqrt())
+                            -signal * (su * dx + sv * dy) / (mean_density * (r2 + eta * eta).sqrt())
                         }
                         Stabilization::ArtificialViscosity => {
                             let approach = du * dx + dv * dy;
                             if approach < 0.0 {
-                                let mu = 0.5 * (hi + hj) * approach / (r * r + eta * eta);
+                                let mu = 0.5 * (hi + hj) * approach / (r2 + eta * eta);
                                 -ARTIFICIAL_VISCOSITY * signal * mu / mean_density
                             } else {
                                 0.0
                             }
                         }
                     };
-                    let coef =
-                        mass[j] * ((pi + 0.5 * pi_ij) * fi + (pressure[j] + 0.5 * pi_ij) * fj);
+                    let (mj, pj) = (mass[j], pressure[j]);
+                    let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
                     tx += coef * dx;
                     ty += coef * dy;
-                    let bed_coef = dpd * mass[j] / density[j]
-                        * (bed_z[j] - bed_z[i])
-                        * (pi * fi + pressure[j] * fj);
+                    let bed_coef = dpd * volume[j] * (bed_z[j] - bi) * (pi * fi + pj * fj);
                     bx += bed_coef * dx;
                     by += bed_coef * dy;
-                    dr += mass[j] * (du * dx + dv * dy) * fi;
+                    dr += mj * (du * dx + dv * dy) * fi;
                 }
 
                 let b = &bed[i];
-                let (u, v) = (ux[i], uy[i]);
+                let (u, v) = (ui, vi);
                 let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
                 let (sx, sy) = (bx / g, by / g);
                 let slope2 = sx * sx + sy * sy;
@@ -958,6 +1055,31 @@ impl Simulation {
     }
 }
 
+/// One pass of a step, run alone by [`Simulation::bench_pass`].
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pass {
+    /// Reorder, ghosts, point index and neighbour lists (at zero time step).
+    Neighbours,
+    Density,
+    VelocityGradients,
+    Forces,
+}
+
+impl Simulation {
+    /// Run one pass of a step on the current state: for the benchmarks (crates/sph/benches),
+    /// not part of the solver's interface. The passes leave a consistent state behind.
+    #[doc(hidden)]
+    pub fn bench_pass(&mut self, pass: Pass) {
+        match pass {
+            Pass::Neighbours => self.prepare_neighbours(0.0),
+            Pass::Density => self.compute_density(),
+            Pass::VelocityGradients => self.compute_velocity_gradients(),
+            Pass::Forces => self.compute_forces(),
+        }
+    }
+}
+
 /// |(x, y)|. `f64::hypot` guards against overflow that cannot happen here, at several times
 /// the cost, and it sat in every pair loop.
 #[inline(always)]
@@ -973,15 +1095,36 @@ fn smoothing_length_of(p: &Params, constant: f64, density: f64) -> f64 {
     h.min(p.max_smoothing_length)
 }
 
-/// A typical search radius (the 90th percentile) for the cell size: larger ones search more rings.
-fn typical(radius: &[f64]) -> f64 {
+/// The search radius the finest level of the point index is sized for: the largest one when
+/// they are all within 1.5 times the 90th percentile (a near-uniform flow then sits on one
+/// level, not split between two), else the 90th percentile, so the few wide supports of thin
+/// water do not widen every search. Percentiles from at most about 4,096 evenly strided samples.
+fn typical(radius: &[f64], scratch: &mut Vec<f64>) -> f64 {
     if radius.is_empty() {
         return 1.0;
     }
-    let mut copy = radius.to_vec();
-    let k = (copy.len() * 9 / 10).min(copy.len() - 1);
-    let (_, v, _) = copy.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    let stride = (radius.len() / 4096).max(1);
+    scratch.clear();
+    scratch.extend(radius.iter().step_by(stride).copied());
+    let k = (scratch.len() * 9 / 10).min(scratch.len() - 1);
+    let (_, &mut p90, _) = scratch.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    let largest = radius.par_iter().cloned().reduce(|| 0.0, f64::max);
+    let v = if largest <= 1.5 * p90 { largest } else { p90 };
     v.max(1e-12)
+}
+
+/// ghost k ← fluid[source k], in parallel.
+fn copy_to_ghosts(fluid: &[f64], ghosts: &mut [f64], source: &[u32]) {
+    ghosts
+        .par_iter_mut()
+        .with_min_len(1024)
+        .zip(source.par_iter())
+        .for_each(|(g, &s)| *g = fluid[s as usize]);
+}
+
+thread_local! {
+    /// Per-thread buffer of (distance, mass) pairs for the density iterations.
+    static PAIRS: std::cell::RefCell<Vec<(f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Manning friction as a point-implicit factor.

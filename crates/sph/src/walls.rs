@@ -196,6 +196,9 @@ pub struct PlanWalls {
     ny: usize,
     bin_start: Vec<u32>,
     bin_segments: Vec<u32>,
+    /// Chebyshev distance, in bins, from each bin to the nearest bin holding a segment: a point
+    /// in a bin at distance k is at least (k - 1) bins from every wall.
+    clearance: Vec<u16>,
 }
 
 /// What the domain is, for inside tests.
@@ -394,6 +397,7 @@ impl Walls {
             bin_segments.extend_from_slice(b);
             bin_start.push(bin_segments.len() as u32);
         }
+        let clearance = chessboard_distance(nx, ny, |b| bin_start[b + 1] > bin_start[b]);
         Walls::Plan(PlanWalls {
             segments,
             origin: [xmin, ymin],
@@ -402,6 +406,7 @@ impl Walls {
             ny,
             bin_start,
             bin_segments,
+            clearance,
         })
     }
 
@@ -490,12 +495,11 @@ impl Walls {
 
 impl PlanWalls {
     fn for_each_segment_near(&self, xa: f64, ya: f64, xb: f64, yb: f64, mut f: impl FnMut(usize)) {
-        let bx = |v: f64| {
-            (((v - self.origin[0]) / self.bin_size).floor().max(0.0) as usize).min(self.nx - 1)
-        };
-        let by = |v: f64| {
-            (((v - self.origin[1]) / self.bin_size).floor().max(0.0) as usize).min(self.ny - 1)
-        };
+        // Truncation of a non-negative value is its floor (and needs no libm call).
+        let bx =
+            |v: f64| (((v - self.origin[0]) / self.bin_size).max(0.0) as usize).min(self.nx - 1);
+        let by =
+            |v: f64| (((v - self.origin[1]) / self.bin_size).max(0.0) as usize).min(self.ny - 1);
         // Segments may sit in several bins: report each once (lists are short).
         let mut seen = [u32::MAX; 32];
         let mut n_seen = 0;
@@ -526,6 +530,14 @@ impl PlanWalls {
         shift: &[f64],
         out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
     ) -> usize {
+        // Far from every wall and open edge (most particles): no ghost, no segment lookup.
+        let search = shift.iter().fold(radius, |a, &b| a.max(b));
+        let bx = (((x - self.origin[0]) / self.bin_size).max(0.0) as usize).min(self.nx - 1);
+        let by = (((y - self.origin[1]) / self.bin_size).max(0.0) as usize).min(self.ny - 1);
+        let clear = self.clearance[by * self.nx + bx];
+        if clear >= 1 && (clear - 1) as f64 * self.bin_size >= search {
+            return 0;
+        }
         let mut walls = [0usize; 4];
         let mut n_walls = 0;
         let reach_of = |s: &Segment| {
@@ -535,7 +547,6 @@ impl PlanWalls {
                 shift[s.boundary as usize]
             }
         };
-        let search = shift.iter().fold(radius, |a, &b| a.max(b));
         self.for_each_segment_near(x - search, y - search, x + search, y + search, |k| {
             let s = &self.segments[k];
             let (d, f) = s.project(x, y);
@@ -717,6 +728,44 @@ fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     ((p[0] - a[0] - f * tx).powi(2) + (p[1] - a[1] - f * ty).powi(2)).sqrt()
 }
 
+/// Chessboard (Chebyshev) distance transform of a grid of bins from the `occupied` ones, by
+/// the two-pass chamfer with unit weights (exact for this metric), saturating at u16::MAX.
+fn chessboard_distance(nx: usize, ny: usize, occupied: impl Fn(usize) -> bool) -> Vec<u16> {
+    let mut d: Vec<u16> = (0..nx * ny)
+        .map(|b| if occupied(b) { 0 } else { u16::MAX })
+        .collect();
+    let at = |d: &Vec<u16>, i: isize, j: isize| -> u16 {
+        if i < 0 || j < 0 || i >= nx as isize || j >= ny as isize {
+            u16::MAX
+        } else {
+            d[j as usize * nx + i as usize]
+        }
+    };
+    for j in 0..ny as isize {
+        for i in 0..nx as isize {
+            let m = [(-1, 0), (-1, -1), (0, -1), (1, -1)]
+                .iter()
+                .map(|&(di, dj)| at(&d, i + di, j + dj))
+                .min()
+                .unwrap_or(u16::MAX);
+            let b = j as usize * nx + i as usize;
+            d[b] = d[b].min(m.saturating_add(1));
+        }
+    }
+    for j in (0..ny as isize).rev() {
+        for i in (0..nx as isize).rev() {
+            let m = [(1, 0), (1, 1), (0, 1), (-1, 1)]
+                .iter()
+                .map(|&(di, dj)| at(&d, i + di, j + dj))
+                .min()
+                .unwrap_or(u16::MAX);
+            let b = j as usize * nx + i as usize;
+            d[b] = d[b].min(m.saturating_add(1));
+        }
+    }
+    d
+}
+
 /// Wall segments along the edges between cells inside the domain and cells outside it (or the
 /// grid's edge), merged into maximal straight runs. Normals point into the fluid.
 fn grid_walls(g: &Grid) -> Vec<Segment> {
@@ -895,6 +944,47 @@ mod tests {
         let n = w.ghosts(9.8, 4.5, 1.0, &[1.0, 1.0], &mut out);
         assert_eq!(n, 3);
         assert_eq!(out[0].vector(1.0, 0.5).0, -1.0);
+    }
+
+    #[test]
+    fn chessboard_distance_is_exact() {
+        let (nx, ny) = (7, 5);
+        let occupied = |b: usize| b == 3 || b == 5 * 7 - 1;
+        let d = chessboard_distance(nx, ny, occupied);
+        for j in 0..ny {
+            for i in 0..nx {
+                let want = [(3usize, 0usize), (6, 4)]
+                    .iter()
+                    .map(|&(a, b)| i.abs_diff(a).max(j.abs_diff(b)))
+                    .min()
+                    .unwrap();
+                assert_eq!(d[j * nx + i] as usize, want, "bin ({i}, {j})");
+            }
+        }
+    }
+
+    #[test]
+    fn ghosts_far_from_walls_match_a_full_search() {
+        // The clearance shortcut gives the same mirrors as looking every wall up.
+        let w = rect();
+        let Walls::Plan(p) = &w else { unreachable!() };
+        let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
+        for k in 0..400 {
+            let (x, y) = (0.025 * k as f64, 0.0125 * k as f64);
+            for radius in [0.3, 1.0, 2.2] {
+                let n = w.ghosts(x, y, radius, &[], &mut out);
+                let near = p
+                    .segments
+                    .iter()
+                    .filter(|s| {
+                        let (d, _) = s.project(x, y);
+                        d >= 0.0 && d < radius
+                    })
+                    .count();
+                let corners = if near == 2 { 1 } else { 0 };
+                assert_eq!(n, near + corners, "({x}, {y}) radius {radius}");
+            }
+        }
     }
 
     #[test]
