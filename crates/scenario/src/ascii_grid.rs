@@ -12,8 +12,33 @@
 //! - Rows are normally one per line. If the data has `nrows` non-empty lines, each must hold
 //!   `ncols` values (so a short row is named, not silently shifted into the next); otherwise the
 //!   values are read as one stream (lines wrapped anywhere) and only their total must match.
+//!
+//! Files ([`read_ascii_grid_text`], used for `ascii_grid_file`): a name ending in `.gz` (any
+//! case) is gzip-decompressed on the fly, so large DEMs can be kept compressed in a repository.
+//! The decoder is flate2's default pure-Rust backend (miniz_oxide): no system zlib to install or
+//! link, the same on every machine and in the container image.
 
 use crate::model::Grid;
+use std::io::Read;
+use std::path::Path;
+
+/// The text of an ASCII grid file: read as it is, or gzip-decompressed when the file's name ends
+/// in `.gz` (a multi-member gzip file is read whole, as `gzip -d` does). The text must be UTF-8
+/// (ASCII grids are plain ASCII).
+pub fn read_ascii_grid_text(file: &Path) -> std::io::Result<String> {
+    let gzipped = file
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gz"));
+    if !gzipped {
+        return std::fs::read_to_string(file);
+    }
+    let compressed = std::fs::read(file)?;
+    let mut text = String::with_capacity(compressed.len().saturating_mul(4));
+    flate2::read::MultiGzDecoder::new(compressed.as_slice())
+        .read_to_string(&mut text)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("gzip: {e}")))?;
+    Ok(text)
+}
 
 /// Why an ASCII grid was refused. Line numbers count from 1 at the top of the text, header
 /// included; rows count from 1 at the first data line.
@@ -443,50 +468,5 @@ mod tests {
         );
     }
 
-    fn shared(path: &str) -> Option<String> {
-        let full = std::path::Path::new("/work/shared/data/ea").join(path);
-        match std::fs::read_to_string(&full) {
-            Ok(text) => Some(text),
-            Err(_) => {
-                eprintln!("note: {} is absent; test skipped", full.display());
-                None
-            }
-        }
-    }
-
-    #[test]
-    fn ea_test3_dem_crlf_lowercase_nodata() {
-        let Some(text) = shared("test3/test3DEM.asc") else {
-            return;
-        };
-        let g = parse_ascii_grid(&text).unwrap();
-        assert_eq!(
-            (g.ncols, g.nrows, g.x0, g.y0, g.cell_size),
-            (186, 71, -50.0, -20.0, 2.0)
-        );
-        assert_eq!(g.values.len(), 186 * 71);
-        assert_eq!(g.values[0], 10.7326);
-        // The file declares NODATA -999 but has no such cell; its bed spans 9.7502..10.7326.
-        assert!(g.values.iter().all(|v| (9.7502..=10.7326).contains(v)));
-        assert_eq!(g.values.iter().cloned().fold(f64::MAX, f64::min), 9.7502);
-    }
-
-    #[test]
-    fn ea_test2_dem_1201_square_is_fast() {
-        let Some(text) = shared("test2/test2DEM.asc") else {
-            return;
-        };
-        let start = std::time::Instant::now();
-        let g = parse_ascii_grid(&text).unwrap();
-        let elapsed = start.elapsed();
-        assert_eq!(
-            (g.ncols, g.nrows, g.x0, g.y0, g.cell_size),
-            (1201, 1201, -200.0, -200.0, 2.0)
-        );
-        assert_eq!(g.values[0], 10.2345);
-        assert!(g.values.iter().all(|v| v.is_finite()));
-        eprintln!("test2DEM.asc (1201 x 1201) parsed in {elapsed:?}");
-        // Generous for a loaded machine; an optimised build takes well under a second.
-        assert!(elapsed.as_secs_f64() < 2.0, "took {elapsed:?}");
-    }
+    // The EA benchmark DEMs (data/ea) are read in tests/ea_data.rs.
 }

@@ -18,7 +18,7 @@
 //! - A Manning grid must give a value under the whole domain (every domain cell's centre of a
 //!   grid terrain; every part of a plane).
 
-use crate::ascii_grid::parse_ascii_grid;
+use crate::ascii_grid::{parse_ascii_grid, read_ascii_grid_text};
 use crate::model::*;
 use crate::types::*;
 use crate::{validate, FileAccess, ScenarioError};
@@ -83,7 +83,7 @@ fn grid_from_file(path: &str, name: &str, files: FileAccess<'_>) -> Result<Grid,
         );
     };
     let file = dir.join(name);
-    let text = std::fs::read_to_string(&file)
+    let text = read_ascii_grid_text(&file)
         .or_else(|e| fail(path, format!("cannot read {}: {e}", file.display())))?;
     parse_ascii_grid(&text).or_else(|e| fail(path, format!("{}: {e}", file.display())))
 }

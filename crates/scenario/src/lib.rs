@@ -22,7 +22,7 @@ mod validate;
 #[cfg(test)]
 mod tests;
 
-pub use ascii_grid::{parse_ascii_grid, AsciiGridError};
+pub use ascii_grid::{parse_ascii_grid, read_ascii_grid_text, AsciiGridError};
 pub use model::*;
 pub use series::{series_at, series_integral};
 pub use types::*;
