@@ -210,12 +210,13 @@ async fn invalid_scenarios_get_422_with_the_json_path_and_malformed_json_400() {
         assert!(!body["message"].as_str().unwrap().is_empty());
     }
     // Valid, but not simulated by this version: refused before it is queued, with the path.
-    let mut line_gauge = pool_2d("line gauge", 1.0);
-    line_gauge["gauges"] = json!([{ "name": "XS", "segment": [[0.1, 0.1], [0.2, 0.2]] }]);
-    let (status, body) = srv.post("/v1/jobs", line_gauge.to_string()).await;
+    // (Open boundaries, until the solver runs them.)
+    let mut open = pool_2d("open boundary", 1.0);
+    open["boundaries"] = json!([{ "type": "free", "segment": [[4.0, 0.0], [4.0, 2.0]] }]);
+    let (status, body) = srv.post("/v1/jobs", open.to_string()).await;
     assert_eq!(status, 422, "{body}");
     assert_eq!(body["error"], "unsupported_scenario", "{body}");
-    assert_eq!(body["path"], "gauges[0]", "{body}");
+    assert_eq!(body["path"], "boundaries[0]", "{body}");
     for malformed in ["{\"version\": 1,", "not json", ""] {
         let (status, body) = srv.post("/v1/jobs", malformed).await;
         assert_eq!(status, 400, "{malformed:?}: {body}");

@@ -100,7 +100,9 @@ pub fn run(
     let mut max_depth = observe::extent_grid(prepared, &sim);
     let record =
         |sim: &Simulation, t: f64, observer: &mut dyn Observer, gauges: &mut Vec<GaugeSeries>| {
-            let samples = pool.install(|| observe::sample_gauges(sim, &scenario.gauges, t));
+            let samples = pool.install(|| {
+                observe::sample_gauges(sim, &scenario.gauges, t, scenario.output.wet_depth_m())
+            });
             observer.on_output(t, &samples);
             for (series, s) in gauges.iter_mut().zip(samples) {
                 series.samples.push(s);
@@ -179,12 +181,6 @@ pub fn check_supported(prepared: &Prepared) -> Result<(), SolverError> {
         return Err(SolverError::Unsupported {
             path: "boundaries[0]".into(),
             what: "open boundaries".into(),
-        });
-    }
-    if let Some(k) = scenario.gauges.iter().position(|g| g.segment.is_some()) {
-        return Err(SolverError::Unsupported {
-            path: format!("gauges[{k}]"),
-            what: "line gauges".into(),
         });
     }
     Ok(())
@@ -298,6 +294,16 @@ impl Simulation {
     /// Depth and velocity interpolated at a point, `None` where dry.
     pub fn probe(&self, x: f64, y: f64) -> Option<(f64, f64, f64)> {
         observe::interpolate(self, x, y)
+    }
+
+    /// The gauges' readings now, as `run` records them at output times (`wet_depth_m` as
+    /// `output.wet_depth_m`).
+    pub fn sample_gauges(
+        &self,
+        gauges: &[floodsph_scenario::Gauge],
+        wet_depth_m: f64,
+    ) -> Vec<GaugeSample> {
+        observe::sample_gauges(self, gauges, self.t, wet_depth_m)
     }
 
     /// Whether a point lies inside the domain.
