@@ -127,6 +127,30 @@ paths:
         "200": { description: ESRI ASCII grid, content: { text/plain: { schema: { type: string } } } }
         "404": { $ref: "#/components/responses/Error" }
         "409": { $ref: "#/components/responses/Error" }
+  /v1/jobs/{id}/arrival-time:
+    parameters: [ { $ref: "#/components/parameters/Id" } ]
+    get:
+      summary: Arrival-time grid (the CLI's arrival_time.asc, ESRI ASCII)
+      description: |
+        Per extent cell, the simulated time (s) at which the depth first exceeded
+        `output.wet_depth_m`; NODATA where it never did and outside the domain. 404 with
+        `not_stored` for results stored before this grid existed.
+      responses:
+        "200": { description: ESRI ASCII grid, content: { text/plain: { schema: { type: string } } } }
+        "404": { $ref: "#/components/responses/Error" }
+        "409": { $ref: "#/components/responses/Error" }
+  /v1/jobs/{id}/max-velocity:
+    parameters: [ { $ref: "#/components/parameters/Id" } ]
+    get:
+      summary: Maximum-velocity grid (the CLI's max_velocity.asc, ESRI ASCII)
+      description: |
+        Per extent cell, the maximum speed |v| (m/s) reached while the depth exceeded
+        `output.wet_depth_m`; NODATA where it never did and outside the domain. 404 with
+        `not_stored` for results stored before this grid existed.
+      responses:
+        "200": { description: ESRI ASCII grid, content: { text/plain: { schema: { type: string } } } }
+        "404": { $ref: "#/components/responses/Error" }
+        "409": { $ref: "#/components/responses/Error" }
   /v1/jobs/{id}/events:
     parameters: [ { $ref: "#/components/parameters/Id" } ]
     get:

@@ -150,6 +150,8 @@ fn run(file: &Path, out: &Path, threads: Option<usize>, quiet: bool) -> anyhow::
     };
     write("gauges.csv", gauges_csv(&output.gauges))?;
     write("max_depth.asc", ascii_grid(&output.max_depth))?;
+    write("arrival_time.asc", ascii_grid(&output.arrival_time))?;
+    write("max_velocity.asc", ascii_grid(&output.max_velocity))?;
     let wet = prepared.scenario.output.wet_depth_m();
     write(
         "extent.geojson",

@@ -287,6 +287,8 @@ async fn unknown_jobs_are_404() {
         format!("/v1/jobs/{unknown}/gauges"),
         format!("/v1/jobs/{unknown}/extent"),
         format!("/v1/jobs/{unknown}/max-depth"),
+        format!("/v1/jobs/{unknown}/arrival-time"),
+        format!("/v1/jobs/{unknown}/max-velocity"),
         format!("/v1/jobs/{unknown}/events"),
         "/v1/jobs/not-a-uuid".to_string(),
     ] {

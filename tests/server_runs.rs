@@ -4,7 +4,7 @@
 
 mod server_support;
 
-use serde_json::Value;
+use serde_json::{json, Value};
 use server_support::*;
 use std::process::Command;
 
@@ -106,11 +106,24 @@ async fn submit_stream_and_compare(scenario: Value) {
         extent,
         std::fs::read_to_string(out.join("extent.geojson")).unwrap()
     );
-    let (status, asc) = srv.get_text(&format!("/v1/jobs/{id}/max-depth")).await;
-    assert_eq!(status, 200);
+    for (route, file) in [
+        ("max-depth", "max_depth.asc"),
+        ("arrival-time", "arrival_time.asc"),
+        ("max-velocity", "max_velocity.asc"),
+    ] {
+        let (status, asc) = srv.get_text(&format!("/v1/jobs/{id}/{route}")).await;
+        assert_eq!(status, 200, "{route}");
+        assert_eq!(
+            asc,
+            std::fs::read_to_string(out.join(file)).unwrap(),
+            "{route}"
+        );
+    }
+    let links = &srv.job(&id).await["links"];
     assert_eq!(
-        asc,
-        std::fs::read_to_string(out.join("max_depth.asc")).unwrap()
+        links["arrival_time"],
+        format!("/v1/jobs/{id}/arrival-time"),
+        "{links}"
     );
     // A finished job cannot be cancelled.
     let (status, _) = srv.post(&format!("/v1/jobs/{id}/cancel"), "").await;
@@ -121,6 +134,16 @@ async fn submit_stream_and_compare(scenario: Value) {
 #[tokio::test]
 async fn submit_follow_events_to_done_and_fetch_results_identical_to_the_cli_1d() {
     submit_stream_and_compare(dam_break_1d("dam break 1d", 2.0, 0.1)).await;
+}
+
+#[tokio::test]
+async fn submit_follow_events_to_done_and_fetch_results_identical_to_the_cli_2d_line_gauge() {
+    let mut scenario = pool_2d("pool 2d", 1.0);
+    scenario["gauges"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({ "name": "XS", "segment": [[2.0, 2.0], [2.0, 0.0]] }));
+    submit_stream_and_compare(scenario).await;
 }
 
 #[tokio::test]

@@ -35,6 +35,8 @@ fn api_routes() -> Vec<(&'static str, Method, MethodRouter<AppState>)> {
         ("/v1/jobs/{id}/gauges", Method::GET, get(gauges)),
         ("/v1/jobs/{id}/extent", Method::GET, get(extent)),
         ("/v1/jobs/{id}/max-depth", Method::GET, get(max_depth)),
+        ("/v1/jobs/{id}/arrival-time", Method::GET, get(arrival_time)),
+        ("/v1/jobs/{id}/max-velocity", Method::GET, get(max_velocity)),
         ("/v1/jobs/{id}/events", Method::GET, get(crate::sse::events)),
     ]
 }
@@ -165,6 +167,8 @@ pub(crate) fn job_view(job: &Job) -> Value {
             "gauges": format!("{base}/gauges"),
             "extent": format!("{base}/extent"),
             "max_depth": format!("{base}/max-depth"),
+            "arrival_time": format!("{base}/arrival-time"),
+            "max_velocity": format!("{base}/max-velocity"),
             "cancel": format!("{base}/cancel"),
         },
     })
@@ -382,7 +386,10 @@ async fn gauges(
 }
 
 /// The rasters exist once a job succeeded; before, say why not.
-async fn finished_extent(state: &AppState, id: &str) -> Result<(String, String), ApiError> {
+async fn finished_extent(
+    state: &AppState,
+    id: &str,
+) -> Result<floodsph_store::StoredExtent, ApiError> {
     let job = find_job(state, id).await?;
     if job.status != JobStatus::Succeeded {
         return Err(ApiError::new(
@@ -407,16 +414,55 @@ async fn extent(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let (_, geojson) = finished_extent(&state, &id).await?;
-    Ok(([(header::CONTENT_TYPE, "application/geo+json")], geojson).into_response())
+    let stored = finished_extent(&state, &id).await?;
+    Ok((
+        [(header::CONTENT_TYPE, "application/geo+json")],
+        stored.geojson,
+    )
+        .into_response())
+}
+
+fn ascii_grid_response(asc: String) -> Response {
+    ([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], asc).into_response()
+}
+
+/// A grid that results stored by an older version do not have.
+fn grid_not_stored(what: &str) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "not_stored",
+        format!("this job's results were stored before the {what} grid existed"),
+    )
 }
 
 async fn max_depth(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let (asc, _) = finished_extent(&state, &id).await?;
-    Ok(([(header::CONTENT_TYPE, "text/plain; charset=utf-8")], asc).into_response())
+    let stored = finished_extent(&state, &id).await?;
+    Ok(ascii_grid_response(stored.max_depth_asc))
+}
+
+async fn arrival_time(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let stored = finished_extent(&state, &id).await?;
+    let asc = stored
+        .arrival_time_asc
+        .ok_or_else(|| grid_not_stored("arrival-time"))?;
+    Ok(ascii_grid_response(asc))
+}
+
+async fn max_velocity(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let stored = finished_extent(&state, &id).await?;
+    let asc = stored
+        .max_velocity_asc
+        .ok_or_else(|| grid_not_stored("max-velocity"))?;
+    Ok(ascii_grid_response(asc))
 }
 
 /// Poll interval of an SSE stream when no wake-up came (a safety net, not the mechanism).

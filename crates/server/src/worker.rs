@@ -255,6 +255,8 @@ async fn run_job(state: &AppState, pool: &Arc<rayon::ThreadPool>, claim: Claim) 
             let wet = prepared.scenario.output.wet_depth_m();
             let results = RunResults {
                 max_depth_asc: ascii_grid(&output.max_depth),
+                arrival_time_asc: ascii_grid(&output.arrival_time),
+                max_velocity_asc: ascii_grid(&output.max_velocity),
                 extent_geojson: extent_geojson(&output.max_depth, wet).to_string(),
                 gauges: output.gauges,
             };

@@ -62,6 +62,12 @@ pub struct RunOutput {
     pub gauges: Vec<GaugeSeries>,
     /// Maximum depth reached per cell of the extent grid (NaN outside the domain).
     pub max_depth: Grid,
+    /// Per cell of the extent grid, the time (s) the depth first exceeded `output.wet_depth_m`
+    /// (NaN where it never did, and outside the domain).
+    pub arrival_time: Grid,
+    /// Per cell of the extent grid, the maximum speed |v| (m/s) reached while the depth
+    /// exceeded `output.wet_depth_m` (NaN where it never did, and outside the domain).
+    pub max_velocity: Grid,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -97,7 +103,7 @@ pub fn run(
             samples: Vec::with_capacity(times.len()),
         })
         .collect();
-    let mut max_depth = observe::extent_grid(prepared, &sim);
+    let mut grids = observe::ExtentGrids::new(prepared, &sim);
     let record =
         |sim: &Simulation, t: f64, observer: &mut dyn Observer, gauges: &mut Vec<GaugeSeries>| {
             let samples = pool.install(|| {
@@ -108,7 +114,7 @@ pub fn run(
                 series.samples.push(s);
             }
         };
-    pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
+    pool.install(|| grids.update(&sim));
     record(&sim, 0.0, observer, &mut gauges);
     let initial_volume = sim.volume_m3();
     let first_dt = sim.stable_dt();
@@ -119,7 +125,7 @@ pub fn run(
         while sim.t < target {
             sim.step_towards(target, first_dt, pool)?;
             particle_steps += sim.particles() as u64;
-            pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
+            pool.install(|| grids.update(&sim));
             if sim.steps % 64 == 0 && sim.has_invalid_state() {
                 return Err(SolverError::Diverged {
                     t_s: sim.t,
@@ -169,7 +175,9 @@ pub fn run(
     Ok(RunOutput {
         summary,
         gauges,
-        max_depth,
+        max_depth: grids.max_depth,
+        arrival_time: grids.arrival_time,
+        max_velocity: grids.max_velocity,
     })
 }
 

@@ -235,66 +235,351 @@ pub(crate) fn extent_grid(prepared: &Prepared, sim: &Simulation) -> Grid {
     grid
 }
 
-/// Raise each cell's maximum depth to the depth at its centre now. Only cells within reach of
-/// some particle are evaluated.
-pub(crate) fn update_max_depth(sim: &Simulation, grid: &mut Grid) {
-    let n = sim.particles();
-    if n == 0 {
-        return;
+/// The result grids on the extent grid, updated after every step: the maximum depth, the time
+/// the depth first exceeded `output.wet_depth_m` (the arrival time) and the maximum speed while
+/// wet. NaN marks cells outside the domain in all three, and cells never wet in the last two.
+///
+/// The depth and velocity at a cell centre are those of [`interpolate`] (the kernel sum of fluid
+/// and ghost particles, each with its own h, and the Shepard-normalised velocity), computed the
+/// other way round: each point adds its kernel to the cells under its support, so only those
+/// cells are touched and no neighbour search is made at the cell centres. The grid's rows are
+/// cut into bands at least one support high; each point is listed (a sequential counting pass)
+/// in the bands its support reaches, and each band, in parallel, sums its points into its own
+/// cells: a gather per band, no locks or atomics, and each cell's sum runs over its points in
+/// index order, whatever the number of threads.
+pub(crate) struct ExtentGrids {
+    pub max_depth: Grid,
+    pub arrival_time: Grid,
+    pub max_velocity: Grid,
+    wet_depth_m: f64,
+    one_d: bool,
+    /// Storage rows (north first) per band.
+    band_rows: usize,
+    /// Per cell, this step's Σ m W, Σ V W, Σ V W vx, Σ V W vy; zero between updates.
+    sums: Vec<[f64; 4]>,
+    /// The points whose support reaches each band (CSR).
+    band_start: Vec<u32>,
+    band_points: Vec<u32>,
+}
+
+/// The cells whose centres lie within [a - r, a + r] along one axis, as an inclusive range of
+/// indices from the grid's origin `o` (cells of size `cs`, `n` of them); `None` if none.
+#[inline]
+fn centres_within(a: f64, r: f64, o: f64, cs: f64, n: usize) -> Option<(usize, usize)> {
+    let lo = ((a - r - o) / cs - 0.5).ceil().max(0.0);
+    let hi = ((a + r - o) / cs - 0.5).floor().min(n as f64 - 1.0);
+    (lo <= hi).then_some((lo as usize, hi as usize))
+}
+
+impl ExtentGrids {
+    pub(crate) fn new(prepared: &Prepared, sim: &Simulation) -> ExtentGrids {
+        let max_depth = extent_grid(prepared, sim);
+        let never = Grid {
+            values: vec![f64::NAN; max_depth.values.len()],
+            ..max_depth.clone()
+        };
+        let support = 2.0 * sim.params.smoothing_ratio * sim.params.spacing_m;
+        let band_rows = ((2.0 * support / max_depth.cell_size).ceil() as usize)
+            .clamp(1, max_depth.nrows.max(1));
+        ExtentGrids {
+            sums: vec![[0.0; 4]; max_depth.values.len()],
+            arrival_time: never.clone(),
+            max_velocity: never,
+            max_depth,
+            wet_depth_m: prepared.scenario.output.wet_depth_m(),
+            one_d: sim.params.dim == 1,
+            band_rows,
+            band_start: Vec::new(),
+            band_points: Vec::new(),
+        }
     }
-    let one_d = sim.params.dim == 1;
-    let reach = (0..n)
-        .map(|i| 2.0 * sim.smoothing_length[i])
-        .fold(0.0, f64::max);
-    let (mut x0, mut y0, mut x1, mut y1) = (
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for i in 0..n {
-        x0 = x0.min(sim.x[i]);
-        x1 = x1.max(sim.x[i]);
-        y0 = y0.min(sim.y[i]);
-        y1 = y1.max(sim.y[i]);
-    }
-    let cs = grid.cell_size;
-    let col_range = |a: f64, b: f64, n: usize| {
-        let lo = (((a - reach) / cs).floor().max(0.0) as usize).min(n);
-        let hi = (((b + reach) / cs).ceil().max(0.0) as usize).min(n);
-        lo..hi
-    };
-    let cols = col_range(x0 - grid.x0, x1 - grid.x0, grid.ncols);
-    let rows = if one_d {
-        0..1
-    } else {
-        col_range(y0 - grid.y0, y1 - grid.y0, grid.nrows)
-    };
-    let (ncols, nrows, gx0, gy0) = (grid.ncols, grid.nrows, grid.x0, grid.y0);
-    grid.values
-        .par_chunks_mut(ncols)
-        .enumerate()
-        .for_each(|(k, line)| {
-            let row = nrows - 1 - k;
-            if !rows.contains(&row) {
-                return;
+
+    /// Bring the grids up to date with the particles at time `sim.t`.
+    pub(crate) fn update(&mut self, sim: &Simulation) {
+        let g = &self.max_depth;
+        let (ncols, nrows, cs, gx0, gy0) = (g.ncols, g.nrows, g.cell_size, g.x0, g.y0);
+        if ncols == 0 || nrows == 0 || g.values.len() != ncols * nrows {
+            return;
+        }
+        let points = sim.x.len();
+        let bands = nrows.div_ceil(self.band_rows);
+        let (band_rows, one_d) = (self.band_rows, self.one_d);
+        // Storage rows (0 = northernmost) whose cell centres are within `r` of `y`.
+        let rows_of = |y: f64, r: f64| {
+            if one_d {
+                return Some((0, 0));
             }
-            let y = if one_d {
-                0.0
-            } else {
-                gy0 + (row as f64 + 0.5) * cs
-            };
-            for col in cols.clone() {
-                let cell = &mut line[col];
-                if cell.is_nan() {
-                    continue;
+            let (lo, hi) = centres_within(y, r, gy0, cs, nrows)?;
+            Some((nrows - 1 - hi, nrows - 1 - lo))
+        };
+        // Which bands each point's support reaches: count, then fill.
+        let reach = |j: usize| {
+            let r = 2.0 * sim.smoothing_length[j];
+            let rows = rows_of(sim.y[j], r)?;
+            centres_within(sim.x[j], r, gx0, cs, ncols)?;
+            Some((rows.0 / band_rows, rows.1 / band_rows))
+        };
+        let mut start = std::mem::take(&mut self.band_start);
+        start.clear();
+        start.resize(bands + 1, 0);
+        for j in 0..points {
+            if let Some((b0, b1)) = reach(j) {
+                for b in b0..=b1 {
+                    start[b + 1] += 1;
                 }
-                let x = gx0 + (col as f64 + 0.5) * cs;
-                if let Some((depth, _, _)) = interpolate(sim, x, y) {
-                    if depth > *cell {
-                        *cell = depth;
+            }
+        }
+        for b in 0..bands {
+            start[b + 1] += start[b];
+        }
+        let mut listed = std::mem::take(&mut self.band_points);
+        listed.clear();
+        listed.resize(start[bands] as usize, 0);
+        let mut fill: Vec<u32> = start[..bands].to_vec();
+        for j in 0..points {
+            if let Some((b0, b1)) = reach(j) {
+                for b in b0..=b1 {
+                    listed[fill[b] as usize] = j as u32;
+                    fill[b] += 1;
+                }
+            }
+        }
+
+        let kernel = sim.kernel();
+        let (t, wet_depth) = (sim.t, self.wet_depth_m);
+        let dpd = sim.params.density_per_depth;
+        let chunk = band_rows * ncols;
+        let (start_ref, listed_ref) = (&start, &listed);
+        self.sums
+            .par_chunks_mut(chunk)
+            .zip(self.max_depth.values.par_chunks_mut(chunk))
+            .zip(self.arrival_time.values.par_chunks_mut(chunk))
+            .zip(self.max_velocity.values.par_chunks_mut(chunk))
+            .enumerate()
+            .for_each(|(b, (((sums, max_depth), arrival), max_speed))| {
+                let first_row = b * band_rows;
+                let band_end = first_row + sums.len() / ncols;
+                let (mut k_lo, mut k_hi, mut c_lo, mut c_hi) = (usize::MAX, 0, usize::MAX, 0);
+                for &j in &listed_ref[start_ref[b] as usize..start_ref[b + 1] as usize] {
+                    let j = j as usize;
+                    let (x, y, h) = (sim.x[j], sim.y[j], sim.smoothing_length[j]);
+                    let r_max = 2.0 * h;
+                    let Some((r0, r1)) = rows_of(y, r_max) else {
+                        continue;
+                    };
+                    let Some((c0, c1)) = centres_within(x, r_max, gx0, cs, ncols) else {
+                        continue;
+                    };
+                    let (r0, r1) = (r0.max(first_row), r1.min(band_end - 1));
+                    if r0 > r1 {
+                        continue;
+                    }
+                    (k_lo, k_hi, c_lo, c_hi) =
+                        (k_lo.min(r0), k_hi.max(r1), c_lo.min(c0), c_hi.max(c1));
+                    let mass = sim.mass[j];
+                    let volume = mass / sim.density[j];
+                    let (vx, vy) = sim.velocity_of(j);
+                    for k in r0..=r1 {
+                        let dy = if one_d {
+                            0.0
+                        } else {
+                            gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y
+                        };
+                        let line = &mut sums[(k - first_row) * ncols..][..ncols];
+                        for (c, cell) in line.iter_mut().enumerate().take(c1 + 1).skip(c0) {
+                            let dx = gx0 + (c as f64 + 0.5) * cs - x;
+                            let r = crate::sim::norm(dx, dy);
+                            if r < r_max {
+                                let w = kernel.w(r, h);
+                                let vw = volume * w;
+                                cell[0] += mass * w;
+                                cell[1] += vw;
+                                cell[2] += vw * vx;
+                                cell[3] += vw * vy;
+                            }
+                        }
+                    }
+                }
+                if k_lo > k_hi {
+                    return;
+                }
+                for k in k_lo..=k_hi {
+                    let base = (k - first_row) * ncols;
+                    for c in c_lo..=c_hi {
+                        let i = base + c;
+                        let [mw, vw, vwx, vwy] = std::mem::replace(&mut sums[i], [0.0; 4]);
+                        if vw <= 0.0 || max_depth[i].is_nan() {
+                            continue;
+                        }
+                        let depth = mw / dpd;
+                        if depth > max_depth[i] {
+                            max_depth[i] = depth;
+                        }
+                        if depth > wet_depth {
+                            if arrival[i].is_nan() {
+                                arrival[i] = t;
+                            }
+                            let speed = crate::sim::norm(vwx, vwy) / vw;
+                            if max_speed[i].is_nan() || speed > max_speed[i] {
+                                max_speed[i] = speed;
+                            }
+                        }
+                    }
+                }
+            });
+        self.band_start = start;
+        self.band_points = listed;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use floodsph_scenario::{parse, prepare, FileAccess};
+
+    /// Depth and Shepard velocity at a point, summed over every point (no search).
+    fn brute_force(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64, f64)> {
+        let kernel = sim.kernel();
+        let (mut dm, mut sh, mut mx, mut my) = (0.0, 0.0, 0.0, 0.0);
+        for j in 0..sim.x.len() {
+            let h = sim.smoothing_length[j];
+            let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
+            if r < 2.0 * h {
+                let w = kernel.w(r, h);
+                let v = sim.mass[j] / sim.density[j];
+                let (vx, vy) = sim.velocity_of(j);
+                dm += sim.mass[j] * w;
+                sh += v * w;
+                mx += v * w * vx;
+                my += v * w * vy;
+            }
+        }
+        (sh > 0.0).then(|| (dm / sim.params.density_per_depth, mx / sh, my / sh))
+    }
+
+    /// The grids kept by scattering equal those of a brute-force kernel sum at every cell
+    /// centre, step by step (to rounding: the sums run in another order).
+    fn scatter_matches_gather(json: &str, steps: usize) {
+        let prepared = prepare(&parse(json).unwrap(), FileAccess::Denied).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let mut sim = Simulation::from_scenario(&prepared, &pool).unwrap();
+        let mut grids = ExtentGrids::new(&prepared, &sim);
+        let mut reference = extent_grid(&prepared, &sim);
+        let mut missed_by_search = 0.0f64;
+        let wet = prepared.scenario.output.wet_depth_m();
+        let g = reference.clone();
+        let mut arrival = vec![f64::NAN; g.values.len()];
+        let mut speed = vec![f64::NAN; g.values.len()];
+        let (mut wet_cells, mut compared) = (0, 0);
+        for step in 0..=steps {
+            if step > 0 {
+                let dt = pool.install(|| sim.stable_dt());
+                pool.install(|| sim.step(dt));
+            }
+            pool.install(|| grids.update(&sim));
+            for row in 0..g.nrows {
+                for col in 0..g.ncols {
+                    let i = (g.nrows - 1 - row) * g.ncols + col;
+                    if g.values[i].is_nan() {
+                        continue;
+                    }
+                    let x = g.x0 + (col as f64 + 0.5) * g.cell_size;
+                    let y = if sim.params.dim == 1 {
+                        0.0
+                    } else {
+                        g.y0 + (row as f64 + 0.5) * g.cell_size
+                    };
+                    let searched = interpolate(&sim, x, y).map_or(0.0, |p| p.0);
+                    if let Some((d, vx, vy)) = brute_force(&sim, x, y) {
+                        missed_by_search = missed_by_search.max(d - searched);
+                        if d > reference.values[i] {
+                            reference.values[i] = d;
+                        }
+                        if d > wet {
+                            if arrival[i].is_nan() {
+                                arrival[i] = sim.t;
+                            }
+                            let v = crate::sim::norm(vx, vy);
+                            if speed[i].is_nan() || v > speed[i] {
+                                speed[i] = v;
+                            }
+                        }
                     }
                 }
             }
-        });
+            let close = |a: f64, b: f64| {
+                (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-9 * (1.0 + b.abs())
+            };
+            for i in 0..g.values.len() {
+                let (a, b) = (grids.max_depth.values[i], reference.values[i]);
+                assert!(close(a, b), "step {step} cell {i}: max depth {a} vs {b}");
+                // A depth within rounding of the threshold may fall either side of it.
+                let (a, b) = (grids.arrival_time.values[i], arrival[i]);
+                let borderline = (reference.values[i] - wet).abs() < 1e-9;
+                assert!(
+                    close(a, b) || borderline,
+                    "step {step} cell {i}: arrival {a} vs {b}"
+                );
+                let (a, b) = (grids.max_velocity.values[i], speed[i]);
+                assert!(
+                    close(a, b) || borderline,
+                    "step {step} cell {i}: speed {a} vs {b}"
+                );
+                compared += 1;
+                wet_cells += (!b.is_nan()) as usize;
+            }
+        }
+        assert!(wet_cells > compared / 10, "{wet_cells} of {compared}");
+        eprintln!(
+            "depth missed by the neighbour search's candidates: at most {missed_by_search:e} m"
+        );
+    }
+
+    #[test]
+    fn scatter_equals_gather_2d_grid_with_nodata_and_dry_land() {
+        // A basin with NODATA walls and an island, a dam break onto dry land: ghosts at the
+        // walls, cells under partial supports, cells wetted late.
+        let (ncols, nrows, cs) = (24usize, 14usize, 0.5);
+        let mut z = Vec::new();
+        for row in (0..nrows).rev() {
+            for col in 0..ncols {
+                let edge = row == 0 || row == nrows - 1 || col == 0 || col == ncols - 1;
+                let island = (12..14).contains(&col) && (6..8).contains(&row);
+                if edge || island {
+                    z.push("null".to_string());
+                } else {
+                    z.push(format!("{}", 0.01 * col as f64));
+                }
+            }
+        }
+        let json = format!(
+            r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
+            "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": {cs}, "ncols": {ncols},
+                          "nrows": {nrows}, "z": [{}] }} }},
+            "manning": 0.02,
+            "initial_water": [ {{ "box": [0, 0, 4, 7], "level": 0.5 }} ],
+            "output": {{ "wet_depth_m": 0.05 }},
+            "numerics": {{ "particle_spacing_m": 0.2 }} }}"#,
+            z.join(",")
+        );
+        scatter_matches_gather(&json, 60);
+    }
+
+    #[test]
+    fn scatter_equals_gather_on_a_finer_extent_grid_and_in_1d() {
+        let plane = r#"{ "version": 1, "dimensions": 2, "duration_s": 1,
+            "terrain": { "plane": { "extent": [0, 0, 6, 3], "z0": 0 } }, "manning": 0,
+            "initial_water": [ { "box": [0, 0, 2, 3], "depth": 0.4 } ],
+            "output": { "extent_cell_size_m": 0.07 },
+            "numerics": { "particle_spacing_m": 0.15 } }"#;
+        scatter_matches_gather(plane, 40);
+        let channel = r#"{ "version": 1, "dimensions": 1, "duration_s": 1,
+            "terrain": { "plane": { "extent": [0, 10], "z0": 0 } }, "manning": 0,
+            "initial_water": [ { "box": [0, 4], "depth": 1 } ],
+            "numerics": { "particle_spacing_m": 0.05 } }"#;
+        scatter_matches_gather(channel, 80);
+    }
 }

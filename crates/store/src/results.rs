@@ -34,7 +34,22 @@ pub struct Batch {
 pub struct RunResults {
     pub gauges: Vec<GaugeSeries>,
     pub max_depth_asc: String,
+    /// The CLI's arrival_time.asc.
+    pub arrival_time_asc: String,
+    /// The CLI's max_velocity.asc.
+    pub max_velocity_asc: String,
     pub extent_geojson: String,
+}
+
+/// The rasters and extent of a finished run, as stored.
+#[derive(Debug, Clone, PartialEq, Eq, sqlx::FromRow)]
+pub struct StoredExtent {
+    pub max_depth_asc: String,
+    /// `None` for results stored before the arrival-time grid existed.
+    pub arrival_time_asc: Option<String>,
+    /// `None` for results stored before the max-velocity grid existed.
+    pub max_velocity_asc: Option<String>,
+    pub geojson: String,
 }
 
 async fn insert_samples(conn: &mut SqliteConnection, job: &str, rows: &[SampleRow]) -> Result<()> {
@@ -82,11 +97,16 @@ pub(crate) async fn replace_results(
     }
     insert_samples(conn, &id, &rows).await?;
     sqlx::query(
-        "INSERT INTO extents (job_id, max_depth_asc, geojson) VALUES (?, ?, ?) \
-         ON CONFLICT (job_id) DO UPDATE SET max_depth_asc = excluded.max_depth_asc, geojson = excluded.geojson",
+        "INSERT INTO extents (job_id, max_depth_asc, arrival_time_asc, max_velocity_asc, geojson) \
+         VALUES (?, ?, ?, ?, ?) \
+         ON CONFLICT (job_id) DO UPDATE SET max_depth_asc = excluded.max_depth_asc, \
+         arrival_time_asc = excluded.arrival_time_asc, max_velocity_asc = excluded.max_velocity_asc, \
+         geojson = excluded.geojson",
     )
     .bind(&id)
     .bind(&results.max_depth_asc)
+    .bind(&results.arrival_time_asc)
+    .bind(&results.max_velocity_asc)
     .bind(&results.extent_geojson)
     .execute(&mut *conn)
     .await?;
@@ -172,13 +192,14 @@ impl Store {
         Ok(Some(series))
     }
 
-    /// The max-depth grid (ESRI ASCII) and the extent GeoJSON of a finished run.
-    pub async fn extent(&self, id: Uuid) -> Result<Option<(String, String)>> {
-        Ok(
-            sqlx::query_as("SELECT max_depth_asc, geojson FROM extents WHERE job_id = ?")
-                .bind(id.to_string())
-                .fetch_optional(&self.reader)
-                .await?,
+    /// The result grids (ESRI ASCII) and the extent GeoJSON of a finished run.
+    pub async fn extent(&self, id: Uuid) -> Result<Option<StoredExtent>> {
+        Ok(sqlx::query_as(
+            "SELECT max_depth_asc, arrival_time_asc, max_velocity_asc, geojson FROM extents \
+             WHERE job_id = ?",
         )
+        .bind(id.to_string())
+        .fetch_optional(&self.reader)
+        .await?)
     }
 }
