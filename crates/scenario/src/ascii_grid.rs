@@ -468,5 +468,29 @@ mod tests {
         );
     }
 
+    #[test]
+    fn mixed_case_nodata_crlf_and_errors_named_with_crlf() {
+        let g = parse_ascii_grid(
+            "ncols 2\r\nnrows 2\r\nxllcorner 0\r\nyllcenter 0.5\r\ncellsize 1\r\nNoData_Value -1\r\n-1 2\r\n3 -1.0\r\n",
+        )
+        .unwrap();
+        assert_eq!(g.y0, 0.0);
+        assert!(g.values[0].is_nan() && g.values[3].is_nan());
+        assert_eq!((g.values[1], g.values[2]), (2.0, 3.0));
+        let head = "ncols 2\r\nnrows 2\r\nxllcorner 0\r\nyllcorner 0\r\ncellsize 1\r\n";
+        assert_eq!(
+            err(&format!("{head}1 2\r\n3\r\n")),
+            "row 2 (line 7) has 1 values, expected 2"
+        );
+        assert_eq!(
+            err("ncols 2\r\nxllcorner 0\r\nyllcorner 0\r\ncellsize 1\r\n1 2\r\n"),
+            "the header has no `nrows`"
+        );
+        assert_eq!(
+            err("ncols 1\r\nnrows 1\r\nxllcorner 0\r\ncellsize 1\r\n1\r\n"),
+            "the header has no `yllcorner or yllcenter`"
+        );
+    }
+
     // The EA benchmark DEMs (data/ea) are read in tests/ea_data.rs.
 }

@@ -2,9 +2,15 @@
 //!
 //! A DEM is interpolated by a Catmull–Rom bicubic through the cell-centre values: C¹, exact for
 //! quadratics, and its derivatives are those of the interpolant itself, at the cost of one
-//! 4 x 4 table lookup (no precomputed per-cell coefficients, so a 1201 x 1201 DEM costs no more
-//! memory than its values). Nodes outside the domain (NaN) take the value of the nearest valid
+//! 4 x 4 table lookup. Nodes outside the domain (NaN) take the value of the nearest valid
 //! node of the stencil's centre cell, so walls do not pull the bed towards a sentinel.
+//!
+//! Precomputed per cell: whether its whole 4 x 4 stencil lies on the grid and inside the domain
+//! (one byte per cell). Such cells, nearly all of a DEM, take a fast path that indexes the
+//! values directly, with no clamping, NaN tests or nearest-valid search. Per-cell bicubic
+//! coefficients were not stored: 16 f64 per cell would be 185 MB for the 1201 x 1201 EA test 2
+//! DEM, against 11.5 MB for its values, and the lookup is already a few tens of ns (measured in
+//! the `timing` test below).
 
 use floodsph_scenario::{Bed, Grid};
 
@@ -23,6 +29,9 @@ pub struct BedSample {
 #[derive(Debug, Clone)]
 pub struct BedSurface {
     bed: Bed,
+    /// Grid beds: per stencil anchor (i, j) (node column, node row from south, row-major from
+    /// the south), whether nodes i-1..=i+2 x j-1..=j+2 all exist and are valid.
+    full_stencil: Vec<bool>,
 }
 
 /// Catmull–Rom weights for value, first and second derivative at fraction t in [0, 1).
@@ -53,7 +62,14 @@ fn catmull_rom(t: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
 
 impl BedSurface {
     pub fn new(bed: &Bed) -> Self {
-        BedSurface { bed: bed.clone() }
+        let full_stencil = match bed {
+            Bed::Grid(g) => full_stencils(g),
+            _ => Vec::new(),
+        };
+        BedSurface {
+            bed: bed.clone(),
+            full_stencil,
+        }
     }
 
     /// The bed at (x, y); in 1D y is ignored.
@@ -73,7 +89,7 @@ impl BedSurface {
                 ..Default::default()
             },
             Bed::Profile { x: xs, z: zs } => profile(xs, zs, x),
-            Bed::Grid(g) => grid(g, x, y),
+            Bed::Grid(g) => grid(g, &self.full_stencil, x, y),
         }
     }
 
@@ -101,7 +117,65 @@ fn profile(xs: &[f64], zs: &[f64], x: f64) -> BedSample {
     }
 }
 
-fn grid(g: &Grid, x: f64, y: f64) -> BedSample {
+/// For every stencil anchor, whether its 4 x 4 nodes exist and are valid (separably: four
+/// valid in a row, then four such rows).
+fn full_stencils(g: &Grid) -> Vec<bool> {
+    let (nc, nr) = (g.ncols, g.nrows);
+    if nc < 4 || nr < 4 || g.values.len() != nc * nr {
+        return Vec::new();
+    }
+    // along[j * nc + i]: nodes i-1..=i+2 of row j (from south) valid.
+    let mut along = vec![false; nc * nr];
+    for j in 0..nr {
+        let row = &g.values[(nr - 1 - j) * nc..][..nc];
+        for i in 1..nc - 2 {
+            along[j * nc + i] = row[i - 1..=i + 2].iter().all(|z| !z.is_nan());
+        }
+    }
+    let mut full = vec![false; nc * nr];
+    for j in 1..nr - 2 {
+        for i in 1..nc - 2 {
+            full[j * nc + i] = (j - 1..=j + 2).all(|jj| along[jj * nc + i]);
+        }
+    }
+    full
+}
+
+/// The bicubic through a full 4 x 4 stencil anchored at node (i, j), read straight from the
+/// values (rows north first).
+#[inline]
+fn grid_fast(g: &Grid, i: usize, j: usize, tx: f64, ty: f64) -> BedSample {
+    let cs = g.cell_size;
+    let (wx, dx, ddx) = catmull_rom(tx);
+    let (wy, dy, ddy) = catmull_rom(ty);
+    let mut out = BedSample::default();
+    for b in 0..4 {
+        // Node row j + b - 1 from the south.
+        let start = (g.nrows - j - b) * g.ncols + i - 1;
+        let row = &g.values[start..start + 4];
+        let (mut f, mut fx, mut fxx) = (0.0, 0.0, 0.0);
+        for a in 0..4 {
+            f += wx[a] * row[a];
+            fx += dx[a] * row[a];
+            fxx += ddx[a] * row[a];
+        }
+        out.z += wy[b] * f;
+        out.dz_dx += wy[b] * fx;
+        out.d2z_dx2 += wy[b] * fxx;
+        out.dz_dy += dy[b] * f;
+        out.d2z_dy2 += ddy[b] * f;
+        out.d2z_dxdy += dy[b] * fx;
+    }
+    // The same operations in the same order as the general path: the same bits.
+    out.dz_dx /= cs;
+    out.dz_dy /= cs;
+    out.d2z_dx2 /= cs * cs;
+    out.d2z_dy2 /= cs * cs;
+    out.d2z_dxdy /= cs * cs;
+    out
+}
+
+fn grid(g: &Grid, full_stencil: &[bool], x: f64, y: f64) -> BedSample {
     let cs = g.cell_size;
     // Node coordinates: node (i, j) is the centre of cell (col i, row-from-south j).
     let u = ((x - g.x0) / cs - 0.5).clamp(0.0, (g.ncols - 1) as f64);
@@ -109,6 +183,9 @@ fn grid(g: &Grid, x: f64, y: f64) -> BedSample {
     let i = (u.floor() as usize).min(g.ncols.saturating_sub(2));
     let j = (v.floor() as usize).min(g.nrows.saturating_sub(2));
     let (tx, ty) = (u - i as f64, v - j as f64);
+    if full_stencil.get(j * g.ncols + i) == Some(&true) {
+        return grid_fast(g, i, j, tx, ty);
+    }
     let centre = nearest_valid(
         g,
         (u.round() as usize).min(g.ncols - 1),
@@ -253,6 +330,30 @@ mod tests {
     }
 
     #[test]
+    fn fast_path_gives_the_same_bits_as_the_general_one() {
+        // A bumpy DEM with NODATA cells inside and along an edge.
+        let mut g = grid_of(|x, y| (0.7 * x).sin() * (0.4 * y).cos() + 0.1 * x, 17, 0.5);
+        for (c, r) in [(5usize, 5usize), (6, 5), (12, 9), (0, 3), (16, 16)] {
+            g.values[(16 - r) * 17 + c] = f64::NAN;
+        }
+        let bed = BedSurface::new(&Bed::Grid(g.clone()));
+        let fast = bed.full_stencil.iter().filter(|&&f| f).count();
+        assert!(fast > 100 && fast < 17 * 17, "{fast} fast anchors");
+        let mut state = 12345u64;
+        for _ in 0..20_000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let (a, b) = (
+                (state >> 40) as f64 / (1u64 << 24) as f64,
+                (state >> 16 & 0xffffff) as f64 / (1u64 << 24) as f64,
+            );
+            let (x, y) = (-0.3 + a * 9.1, -0.3 + b * 9.1);
+            assert_eq!(bed.sample(x, y), grid(&g, &[], x, y), "at ({x}, {y})");
+        }
+    }
+
+    #[test]
     fn profile_is_piecewise_linear() {
         let bed = BedSurface::new(&Bed::Profile {
             x: vec![0.0, 1.0, 3.0],
@@ -261,5 +362,97 @@ mod tests {
         assert_eq!(bed.z(0.5, 0.0), 0.5);
         assert_eq!(bed.sample(2.0, 0.0).dz_dx, -0.5);
         assert_eq!(bed.z(2.0, 0.0), 0.5);
+    }
+}
+
+/// Timings for BENCHMARKS-style figures, run by hand (never asserted):
+/// `cargo test --release -p floodsph-sph --lib bed::timing -- --ignored --nocapture`.
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use std::time::Instant;
+
+    fn median(mut v: Vec<f64>) -> f64 {
+        v.sort_by(|a, b| a.total_cmp(b));
+        v[v.len() / 2]
+    }
+
+    #[test]
+    #[ignore = "timing, run by hand"]
+    fn ea_test2_dem_load_and_one_lookup_per_cell() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/ea/test2/test2DEM.asc.gz");
+        let (mut read, mut parse, mut new, mut lookups, mut scattered) =
+            (vec![], vec![], vec![], vec![], vec![]);
+        let mut general = vec![];
+        let mut checksum = 0.0;
+        for _ in 0..5 {
+            let t = Instant::now();
+            let text = floodsph_scenario::read_ascii_grid_text(&path).unwrap();
+            read.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let g = floodsph_scenario::parse_ascii_grid(&text).unwrap();
+            parse.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let bed = BedSurface::new(&Bed::Grid(g.clone()));
+            new.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            for row in 0..g.nrows {
+                for col in 0..g.ncols {
+                    let (x, y) = (
+                        g.x0 + (col as f64 + 0.3) * g.cell_size,
+                        g.y0 + (row as f64 + 0.6) * g.cell_size,
+                    );
+                    let s = bed.sample(x, y);
+                    checksum += s.z + s.dz_dx + s.d2z_dxdy;
+                }
+            }
+            lookups.push(t.elapsed().as_secs_f64());
+            // The same through the general path (what every lookup cost before the per-cell
+            // flags).
+            let t = Instant::now();
+            for row in 0..g.nrows {
+                for col in 0..g.ncols {
+                    let (x, y) = (
+                        g.x0 + (col as f64 + 0.3) * g.cell_size,
+                        g.y0 + (row as f64 + 0.6) * g.cell_size,
+                    );
+                    let s = grid(&g, &[], x, y);
+                    checksum += s.z + s.dz_dx + s.d2z_dxdy;
+                }
+            }
+            general.push(t.elapsed().as_secs_f64());
+            // The same number of lookups at scattered points (a particle's order after
+            // reordering is along cells, so this is the pessimistic case for the cache).
+            let (w, h) = (g.ncols as f64 * g.cell_size, g.nrows as f64 * g.cell_size);
+            let mut state = 0x9e3779b97f4a7c15u64;
+            let t = Instant::now();
+            for _ in 0..g.ncols * g.nrows {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                let (a, b) = (
+                    (state >> 11) as f64 / (1u64 << 53) as f64,
+                    (state & 0xffff) as f64 / 65536.0,
+                );
+                let s = bed.sample(g.x0 + a * w, g.y0 + b * h);
+                checksum += s.z;
+            }
+            scattered.push(t.elapsed().as_secs_f64());
+        }
+        let cells = 1201.0 * 1201.0;
+        println!(
+            "test2DEM (1201 x 1201), medians of 5: gunzip + read {:.3} s, parse {:.3} s, \
+             BedSurface::new {:.4} s, one lookup per cell {:.3} s ({:.1} ns each; general path \
+             {:.1} ns), scattered {:.3} s ({:.1} ns each) [checksum {checksum:.3e}]",
+            median(read),
+            median(parse),
+            median(new),
+            median(lookups.clone()),
+            median(lookups) / cells * 1e9,
+            median(general) / cells * 1e9,
+            median(scattered.clone()),
+            median(scattered) / cells * 1e9,
+        );
     }
 }
