@@ -379,18 +379,30 @@ impl ExtentGrids {
                     let mass = sim.mass[j];
                     let volume = mass / sim.density[j];
                     let (vx, vy) = sim.velocity_of(j);
+                    // W(r, h) = W(r / h, 1) / h^D: no division per cell.
+                    let inv_h = 1.0 / h;
+                    let inv_hd = if one_d { inv_h } else { inv_h * inv_h };
                     for k in r0..=r1 {
                         let dy = if one_d {
                             0.0
                         } else {
                             gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y
                         };
+                        // Only the columns within the support's chord at this row.
+                        let half = (r_max * r_max - dy * dy).max(0.0).sqrt();
+                        let Some((a, b)) = centres_within(x, half, gx0, cs, ncols) else {
+                            continue;
+                        };
+                        let (a, b) = (a.max(c0), b.min(c1));
+                        if a > b {
+                            continue;
+                        }
                         let line = &mut sums[(k - first_row) * ncols..][..ncols];
-                        for (c, cell) in line.iter_mut().enumerate().take(c1 + 1).skip(c0) {
+                        for (c, cell) in line.iter_mut().enumerate().take(b + 1).skip(a) {
                             let dx = gx0 + (c as f64 + 0.5) * cs - x;
                             let r = crate::sim::norm(dx, dy);
                             if r < r_max {
-                                let w = kernel.w(r, h);
+                                let w = kernel.w(r * inv_h, 1.0) * inv_hd;
                                 let vw = volume * w;
                                 cell[0] += mass * w;
                                 cell[1] += vw;
