@@ -66,6 +66,12 @@ pub struct RunOutput {
     pub gauges: Vec<GaugeSeries>,
     /// Maximum depth reached per cell of the extent grid (NaN outside the domain).
     pub max_depth: Grid,
+    /// Per cell of the extent grid, the time (s) the depth first exceeded `output.wet_depth_m`
+    /// (NaN where it never did, and outside the domain).
+    pub arrival_time: Grid,
+    /// Per cell of the extent grid, the maximum speed |v| (m/s) reached while the depth
+    /// exceeded `output.wet_depth_m` (NaN where it never did, and outside the domain).
+    pub max_velocity: Grid,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -101,16 +107,18 @@ pub fn run(
             samples: Vec::with_capacity(times.len()),
         })
         .collect();
-    let mut max_depth = observe::extent_grid(prepared, &sim);
+    let mut grids = observe::ExtentGrids::new(prepared, &sim);
     let record =
         |sim: &Simulation, t: f64, observer: &mut dyn Observer, gauges: &mut Vec<GaugeSeries>| {
-            let samples = pool.install(|| observe::sample_gauges(sim, &scenario.gauges, t));
+            let samples = pool.install(|| {
+                observe::sample_gauges(sim, &scenario.gauges, t, scenario.output.wet_depth_m())
+            });
             observer.on_output(t, &samples);
             for (series, s) in gauges.iter_mut().zip(samples) {
                 series.samples.push(s);
             }
         };
-    pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
+    pool.install(|| grids.update(&sim));
     record(&sim, 0.0, observer, &mut gauges);
     let initial_volume = sim.volume_m3();
     let first_dt = sim.stable_dt();
@@ -134,7 +142,7 @@ pub fn run(
             sim.step_towards(target, first_dt, pool)?;
             particle_steps += sim.particles() as u64;
             particles_max = particles_max.max(sim.particles());
-            pool.install(|| observe::update_max_depth(&sim, &mut max_depth));
+            pool.install(|| grids.update(&sim));
             if sim.steps % 64 == 0 && sim.has_invalid_state() {
                 return Err(SolverError::Diverged {
                     t_s: sim.t,
@@ -201,7 +209,9 @@ pub fn run(
     Ok(RunOutput {
         summary,
         gauges,
-        max_depth,
+        max_depth: grids.max_depth,
+        arrival_time: grids.arrival_time,
+        max_velocity: grids.max_velocity,
     })
 }
 
@@ -209,12 +219,9 @@ pub fn run(
 /// (the service) refuse what it cannot before accepting it.
 pub fn check_supported(prepared: &Prepared) -> Result<(), SolverError> {
     let scenario = &prepared.scenario;
-    if let Some(k) = scenario.gauges.iter().position(|g| g.segment.is_some()) {
-        return Err(SolverError::Unsupported {
-            path: format!("gauges[{k}]"),
-            what: "line gauges".into(),
-        });
-    }
+    // Every valid scenario of format v1 is simulated by this version: the hook stays for
+    // what a later format adds before the solver does.
+    let _ = scenario;
     Ok(())
 }
 
@@ -355,6 +362,16 @@ impl Simulation {
     /// Depth and velocity interpolated at a point, `None` where dry.
     pub fn probe(&self, x: f64, y: f64) -> Option<(f64, f64, f64)> {
         observe::interpolate(self, x, y)
+    }
+
+    /// The gauges' readings now, as `run` records them at output times (`wet_depth_m` as
+    /// `output.wet_depth_m`).
+    pub fn sample_gauges(
+        &self,
+        gauges: &[floodsph_scenario::Gauge],
+        wet_depth_m: f64,
+    ) -> Vec<GaugeSample> {
+        observe::sample_gauges(self, gauges, self.t, wet_depth_m)
     }
 
     /// Whether a point lies inside the domain.
