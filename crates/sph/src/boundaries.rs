@@ -691,10 +691,11 @@ impl Simulation {
                     } else {
                         0.0
                     };
+                    let gap = water_gap(o, &self.x, &self.y, &keep, spacing);
                     let o = &mut self.open.list[k];
                     o.pending_m3 += owed;
                     let flush = last || q1 == 0.0;
-                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, flush) {
+                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, flush, gap, last) {
                         emissions.push(e);
                     }
                 }
@@ -739,9 +740,10 @@ impl Simulation {
                     if speed <= 0.0 {
                         continue;
                     }
+                    let gap = water_gap(o, &self.x, &self.y, &keep, spacing);
                     let o = &mut self.open.list[k];
                     o.pending_m3 += row_depth * speed * o.width * (t1 - t0);
-                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, last) {
+                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, last, gap, last) {
                         emissions.push(e);
                     }
                 }
@@ -755,6 +757,22 @@ impl Simulation {
             self.append_particles(e);
         }
     }
+}
+
+/// How far the nearest water inside is from an open boundary's segment (infinite if none is
+/// within the rows' reach).
+fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64) -> f64 {
+    let reach = (MAX_ROWS_PER_STEP as f64 + 1.0) * spacing;
+    let mut gap = f64::INFINITY;
+    for (i, &kept) in keep.iter().enumerate() {
+        if kept {
+            let (d, f) = o.project(x[i], y[i]);
+            if d < reach && (-0.05..=1.05).contains(&f) {
+                gap = gap.min(d.max(0.0));
+            }
+        }
+    }
+    gap
 }
 
 impl OpenBoundary {
@@ -774,6 +792,12 @@ impl OpenBoundary {
 
     /// The rows that what is owed pays for: each of depth `row_depth`, moving inward at
     /// `speed`. With `flush`, what is left after whole rows goes in as one thinner row.
+    ///
+    /// `gap` is how far from the segment the nearest water inside is: rows go only where they
+    /// keep half a spacing from it (the oldest furthest in), so a row is never dropped onto
+    /// water that has not moved away yet; what cannot go in now stays owed. On the run's last
+    /// step (`gap` ignored, `last`) what is still owed goes in regardless: nothing moves after it.
+    #[allow(clippy::too_many_arguments)]
     fn emit(
         &mut self,
         row_depth: f64,
@@ -781,18 +805,33 @@ impl OpenBoundary {
         spacing: f64,
         dim: u8,
         flush: bool,
+        gap: f64,
+        last: bool,
     ) -> Option<Emission> {
         if self.row.is_empty() || self.pending_m3 <= 0.0 {
             return None;
         }
+        let gap = if last { f64::INFINITY } else { gap };
+        // The newest row half a spacing in, or halfway to the water where that is nearer (but
+        // not nearer the edge than a fifth of a spacing); older rows of this step a spacing
+        // further in each, as long as they stay half a spacing short of the water.
+        let newest = (0.5 * spacing).min(0.5 * gap);
+        if newest < 0.2 * spacing {
+            return None;
+        }
+        let room = if gap.is_finite() {
+            let more = ((gap - 0.5 * spacing - newest) / spacing).floor().max(0.0) as usize;
+            (1 + more).min(MAX_ROWS_PER_STEP)
+        } else {
+            MAX_ROWS_PER_STEP
+        };
         let row_volume = row_depth * spacing * self.width;
         let mut volumes = Vec::new();
-        while row_volume > 0.0 && self.pending_m3 >= row_volume && volumes.len() < MAX_ROWS_PER_STEP
-        {
+        while row_volume > 0.0 && self.pending_m3 >= row_volume && volumes.len() < room {
             volumes.push(row_volume);
             self.pending_m3 -= row_volume;
         }
-        if flush && self.pending_m3 > 0.0 {
+        if flush && self.pending_m3 > 0.0 && (volumes.len() < room || last) {
             volumes.push(self.pending_m3);
             self.pending_m3 = 0.0;
         }
@@ -813,7 +852,7 @@ impl OpenBoundary {
         for (r, volume) in volumes.iter().enumerate() {
             self.inflow_m3 += volume;
             // The oldest row of this step furthest in.
-            let offset = (0.5 + (rows - 1 - r) as f64) * spacing;
+            let offset = newest + (rows - 1 - r) as f64 * spacing;
             let mass = WATER_DENSITY * volume / k as f64;
             // 2D: ρw d = m / (along x spacing); 1D: ρw w d = m / spacing.
             let density = if dim == 1 {
@@ -871,17 +910,22 @@ mod tests {
             outflow_m3: 0.0,
         };
         // Rows of 0.1 m x 2 m x 10 m = 2 m³: three rows now, 1.3 m³ owed.
-        let e = o.emit(0.1, 1.0, 2.0, 2, false).unwrap();
+        let e = o
+            .emit(0.1, 1.0, 2.0, 2, false, f64::INFINITY, false)
+            .unwrap();
         assert_eq!(e.x.len(), 15);
         assert!((o.pending_m3 - 1.3).abs() < 1e-12);
-        let e = o.emit(0.1, 1.0, 2.0, 2, true).unwrap();
+        let e = o
+            .emit(0.1, 1.0, 2.0, 2, true, f64::INFINITY, false)
+            .unwrap();
         assert_eq!(e.x.len(), 5);
         assert_eq!(o.pending_m3, 0.0);
         assert!((o.inflow_m3 - 7.3).abs() < 1e-12);
         // Density of a full row: ρw d.
         let e = {
             o.pending_m3 = 2.0;
-            o.emit(0.1, 1.0, 2.0, 2, false).unwrap()
+            o.emit(0.1, 1.0, 2.0, 2, false, f64::INFINITY, false)
+                .unwrap()
         };
         assert!((e.density[0] - 100.0).abs() < 1e-9);
     }
