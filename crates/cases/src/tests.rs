@@ -1,0 +1,136 @@
+use crate::ea::{series_volume, TEST2_INFLOW, TEST3_INFLOW};
+use crate::paper::{M1_1D, M1_2D, M2_1D, M2_2D};
+use crate::waves::{loop_width_m, ATTENUATION, TRANSLATION};
+use crate::GRAVITY;
+
+#[test]
+fn normal_and_critical_depths_of_cases_md_a() {
+    for case in [M1_1D, M2_1D, M1_2D, M2_2D] {
+        let ch = case.channel();
+        let dn = ch.normal_depth().unwrap();
+        let dc = ch.critical_depth();
+        // Two decimals, except the 2D figure 2.00: q = 4.99 gives 1.9929 with R = d (2.00 would
+        // need q = 5.02), so within 0.01.
+        assert!(
+            (dn - case.normal_depth_m).abs() < 0.01,
+            "{} {}D: normal depth {dn}",
+            case.profile,
+            case.dimensions
+        );
+        // The table's 2D critical depth 1.36 is (4.99²/g)^(1/3) = 1.3655 rounded down.
+        assert!(
+            (dc - case.critical_depth_m).abs() < 0.0075,
+            "{} {}D: critical depth {dc}",
+            case.profile,
+            case.dimensions
+        );
+        assert!((ch.friction_slope(dn) / case.slope - 1.0).abs() < 1e-10);
+    }
+}
+
+/// Direct step method: x between two depths from the energy equation
+/// ΔE = (S0 − mean Sf) Δx, an independent way to the same profile.
+fn direct_step_length(case: &crate::paper::GvfCase, d_down: f64, d_up: f64, steps: usize) -> f64 {
+    let ch = case.channel();
+    let energy = |d: f64| d + ch.q * ch.q / (2.0 * GRAVITY * d * d);
+    let mut length = 0.0;
+    for k in 0..steps {
+        let d0 = d_down + (d_up - d_down) * k as f64 / steps as f64;
+        let d1 = d_down + (d_up - d_down) * (k + 1) as f64 / steps as f64;
+        let sf = 0.5 * (ch.friction_slope(d0) + ch.friction_slope(d1));
+        length += (energy(d0) - energy(d1)) / (case.slope - sf);
+    }
+    length
+}
+
+#[test]
+fn gvf_profile_agrees_with_the_direct_step_method_and_tends_to_normal_depth() {
+    for case in [M1_1D, M2_1D, M1_2D, M2_2D] {
+        let ch = case.channel();
+        let p = ch
+            .gvf_profile(0.0, case.length_m, case.downstream_depth_m, 1.0)
+            .unwrap();
+        let dn = ch.normal_depth().unwrap();
+        // Monotone towards normal depth upstream (M1 falls upstream, M2 rises).
+        for w in p.depth.windows(2) {
+            if case.profile == "M1" {
+                assert!(w[0] <= w[1] + 1e-12);
+            } else {
+                assert!(w[0] >= w[1] - 1e-12);
+            }
+        }
+        // Halfway between the downstream and normal depth: where does the direct step put it?
+        let d_mid = 0.5 * (case.downstream_depth_m + dn);
+        let length = direct_step_length(&case, case.downstream_depth_m, d_mid, 200_000);
+        let x_mid = case.length_m - length;
+        if x_mid > 0.0 {
+            let d = p.depth_at(x_mid);
+            assert!(
+                (d - d_mid).abs() < 1e-6 * d_mid,
+                "{} {}D: {d} vs {d_mid} at x = {x_mid}",
+                case.profile,
+                case.dimensions
+            );
+        }
+        // Step-halving changes nothing that matters.
+        let fine = ch
+            .gvf_profile(0.0, case.length_m, case.downstream_depth_m, 0.5)
+            .unwrap();
+        for k in 1..=50 {
+            // Integration and linear interpolation between its points: 1e-7.
+            let x = case.length_m - (k * k) as f64 * 4.0;
+            let (a, b) = (fine.depth_at(x), p.depth_at(x));
+            assert!(
+                (a - b).abs() < 1e-7 * a,
+                "{} {}D at {x}: {a} vs {b}",
+                case.profile,
+                case.dimensions
+            );
+        }
+    }
+}
+
+#[test]
+fn gvf_refuses_a_profile_through_critical_depth() {
+    let ch = M2_1D.channel();
+    assert!(ch
+        .gvf_profile(0.0, 1000.0, ch.critical_depth(), 1.0)
+        .is_err());
+    // A supercritical downstream depth on a mild slope cannot be integrated upstream (M3 goes
+    // the other way).
+    assert!(ch.gvf_profile(0.0, 20_000.0, 0.5, 1.0).is_err());
+}
+
+#[test]
+fn hydrograph_volumes() {
+    assert!((series_volume(&TEST3_INFLOW) - 1310.0).abs() < 1e-9);
+    assert!((series_volume(&TEST2_INFLOW) - 97_200.0).abs() < 1e-9);
+    assert_eq!(ATTENUATION.discharge_at(1000.0), 500.0);
+    assert_eq!(ATTENUATION.discharge_at(500.0), 290.0);
+    assert_eq!(TRANSLATION.discharge_at(1500.0), 150.0);
+    assert!(
+        (series_volume(&ATTENUATION.series()) - 80.0 * 2000.0 - ATTENUATION.flood_volume_m3())
+            .abs()
+            < 1e-9
+    );
+}
+
+#[test]
+fn loop_width_of_a_loop_and_of_a_line() {
+    let line: Vec<(f64, f64)> = (0..=20)
+        .chain((0..20).rev())
+        .map(|k| (k as f64 * 0.1, k as f64 * 10.0))
+        .collect();
+    assert!(loop_width_m(&line) < 1e-12);
+    // The falling limb 0.2 m higher at the same discharge.
+    let mut looped: Vec<(f64, f64)> = (0..=20)
+        .map(|k| (k as f64 * 0.1, k as f64 * 10.0))
+        .collect();
+    looped.extend(
+        (0..20)
+            .rev()
+            .map(|k| (k as f64 * 0.1 + 0.2, k as f64 * 10.0)),
+    );
+    let w = loop_width_m(&looped);
+    assert!((w - 0.2).abs() < 0.011, "{w}");
+}
