@@ -47,6 +47,8 @@ enum Command {
         #[arg(long)]
         quick: bool,
     },
+    /// Run the paper's cases (CASES.md) and write paper-cases.md with SVG plots.
+    Report(crate::report::ReportArgs),
     /// Run the job service (HTTP API, job queue in SQLite, worker pool); see docs/service.md.
     Serve(floodsph_server::ServeArgs),
 }
@@ -71,6 +73,7 @@ pub fn main() -> ExitCode {
             quiet,
         } => run(&file, &out, threads, quiet),
         Command::Bench { quick } => crate::bench::run(quick),
+        Command::Report(args) => crate::report::run(args),
         Command::Serve(args) => floodsph_server::serve_blocking(args).map_err(anyhow::Error::from),
         Command::Validate { file } => load(&file).map(|p| {
             println!(

@@ -2,6 +2,7 @@
 
 mod bench;
 mod cli;
+mod report;
 
 fn main() -> std::process::ExitCode {
     cli::main()

@@ -1,0 +1,613 @@
+//! `floodsph report [--quick] --out DIR`: runs the cases of the SPH-SWE paper (CASES.md) from
+//! `scenarios/`, and writes `DIR/paper-cases.md` (our figures next to the paper's: Table 5
+//! errors, Table 6 volume loss, particles and run time) with SVG plots in `DIR/paper-cases/`.
+//!
+//! The reference solutions and metrics are in `floodsph-cases`; this module only runs, tabulates
+//! and draws. A case that fails (diverges, or is refused) is reported as such, never dropped.
+
+use anyhow::Context;
+use floodsph_cases::ea::{self, TEST2_POINT_BED_M, TEST3_TROUGH_BED_M};
+use floodsph_cases::metrics::stations_from_gauges;
+use floodsph_cases::paper::{self, GvfCase, TABLE5};
+use floodsph_cases::waves::{loop_width_m, peak, rating_curve};
+use floodsph_cases::{inflow_volume_m3, load_scenario, profile_errors, reference_profile};
+use floodsph_scenario::Prepared;
+use floodsph_sph::RunOutput;
+use plotters::prelude::*;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// Only the cases that take seconds to minutes (1D and 2D 100 m profiles, EA test 3 at 2 m).
+    #[arg(long)]
+    quick: bool,
+    /// Output folder: paper-cases.md and paper-cases/*.svg are written there.
+    #[arg(long, default_value = "docs")]
+    out: PathBuf,
+    /// The folder of the scenario files.
+    #[arg(long, default_value = "scenarios")]
+    scenarios: PathBuf,
+    /// Run only the cases whose file name contains one of these (repeatable).
+    #[arg(long)]
+    only: Vec<String>,
+    /// Solver threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+const GVF_CASES: [(&str, GvfCase, usize, bool); 6] = [
+    ("paper_m1_1d_100m.json", paper::M1_1D, 0, true),
+    ("paper_m2_1d_100m.json", paper::M2_1D, 1, true),
+    ("paper_m1_2d_100m.json", paper::M1_2D, 2, true),
+    ("paper_m2_2d_100m.json", paper::M2_2D, 3, true),
+    ("paper_m1_2d_10m.json", paper::M1_2D, 4, false),
+    ("paper_m2_2d_10m.json", paper::M2_2D, 5, false),
+];
+const WAVE_CASES: [&str; 4] = [
+    "paper_wave_attenuation.json",
+    "paper_wave_attenuation_free.json",
+    "paper_wave_translation.json",
+    "paper_wave_translation_free.json",
+];
+/// (file, Table 6 case, in the quick report)
+const EA3_CASES: [(&str, Option<u32>, bool); 6] = [
+    ("paper_ea3_case1.json", Some(1), true),
+    ("paper_ea3_case2.json", Some(2), true),
+    ("paper_ea3_case3.json", Some(3), false),
+    ("paper_ea3_case4.json", Some(4), true),
+    ("paper_ea3_case5.json", Some(5), true),
+    ("ea3_hydrograph.json", None, true),
+];
+const EA2_CASES: [(&str, Option<u32>); 5] = [
+    ("paper_ea2_case6.json", Some(6)),
+    ("paper_ea2_case7.json", Some(7)),
+    ("paper_ea2_case8.json", Some(8)),
+    ("paper_ea2_case9.json", Some(9)),
+    ("ea2_hydrograph.json", None),
+];
+/// Width of the wave channel (m): the 2D point gauges' discharge is width x depth x vx.
+const WAVE_WIDTH_M: f64 = 60.0;
+
+/// One case's run: what it produced, or why it did not.
+struct CaseRun {
+    file: &'static str,
+    result: Result<(Prepared, RunOutput), String>,
+}
+
+impl CaseRun {
+    fn ok(&self) -> Option<(&Prepared, &RunOutput)> {
+        self.result.as_ref().ok().map(|(p, o)| (p, o))
+    }
+}
+
+pub fn run(args: ReportArgs) -> anyhow::Result<()> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = args.threads {
+        builder = builder.num_threads(n.max(1));
+    }
+    let pool = builder.build().context("starting the solver threads")?;
+    let wanted = |file: &str, quick_case: bool| {
+        (!args.quick || quick_case)
+            && (args.only.is_empty() || args.only.iter().any(|o| file.contains(o.as_str())))
+    };
+    let plots = args.out.join("paper-cases");
+    std::fs::create_dir_all(&plots).with_context(|| format!("creating {}", plots.display()))?;
+    let started = Instant::now();
+    let run_one = |file: &'static str| -> CaseRun {
+        let path = args.scenarios.join(file);
+        eprintln!("running {} ...", path.display());
+        let t0 = Instant::now();
+        let result = load_scenario(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))
+            .and_then(|p| {
+                floodsph_sph::run(&p, &pool, &mut floodsph_sph::NoObserver)
+                    .map(|o| (p, o))
+                    .map_err(|e| e.to_string())
+            });
+        match &result {
+            Ok((_, o)) => eprintln!(
+                "  {}: {} s simulated in {:.1} s, {} particles, volume error {:.1e} %",
+                o.summary.status,
+                o.summary.simulated_s,
+                t0.elapsed().as_secs_f64(),
+                o.summary.particles_final,
+                o.summary.volume.error_pct
+            ),
+            Err(e) => eprintln!("  failed: {e}"),
+        }
+        CaseRun { file, result }
+    };
+
+    let mut md = String::new();
+    writeln!(md, "# The cases of the SPH-SWE paper, run by floodsph\n")?;
+    writeln!(
+        md,
+        "Generated by `floodsph report{}` ({} solver threads). The paper: Fadl-Elmola, Ciocan & \
+         Popescu, Water 13(12):1671, 2021 (SWE-SPHysics on a CPU); its figures are in \
+         /work/shared/CASES.md and `crates/cases/src/paper.rs`. The scenario files are in \
+         `scenarios/` (their `name` says how each case was set). Reference solutions and \
+         metrics: `crates/cases`. Cases not run by this invocation say so.\n",
+        if args.quick { " --quick" } else { "" },
+        pool.current_num_threads()
+    )?;
+
+    // ---- A: steady profiles ----
+    writeln!(md, "## A. Steady M1 and M2 profiles (Table 5)\n")?;
+    writeln!(
+        md,
+        "Errors over every gauge along the channel (1D: every 100 m; 2D: every 100 m (Δx 100 m) \
+         or 50 m (Δx 10 m) on 3 or 5 lines across), against the RK4 integration of \
+         dd/dx = (S0 − Sf)/(1 − Fr²) from the downstream depth, at the run's last output. \
+         Error d = max |d − d_sa|/d_sa, Error vx = max |vx − vx_sa|/√(g d_sa), \
+         Error vy = max |vy|/√(g d_sa).\n"
+    )?;
+    writeln!(
+        md,
+        "| case | Error d ours | paper | Error vx ours | paper | Error vy ours | paper | where (x of max d, vx) | status | simulated (s) | wall (s) | volume error (%) |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+    let mut gvf_figs = vec![];
+    for (file, case, row, quick_case) in GVF_CASES {
+        let t5 = TABLE5[row];
+        let paper_vy = t5.vy.map_or("–".to_string(), |v| format!("{v:.2e}"));
+        if !wanted(file, quick_case) {
+            writeln!(
+                md,
+                "| {} | not run | {:.2e} | | {:.2e} | | {paper_vy} | | | | | |",
+                t5.label, t5.depth, t5.vx
+            )?;
+            continue;
+        }
+        let r = run_one(file);
+        match r.ok() {
+            Some((p, o)) => {
+                let sa = reference_profile(&case);
+                let stations = stations_from_gauges(&p.scenario, &o.gauges);
+                let e = profile_errors(&stations, &sa, (0.0, case.length_m));
+                let s = &o.summary;
+                let vy = if case.dimensions == 1 {
+                    "–".to_string()
+                } else {
+                    format!("{:.2e}", e.vy)
+                };
+                writeln!(
+                    md,
+                    "| {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {vy} | {paper_vy} | {:.0} m, {:.0} m | {} | {} | {:.1} | {:.1e} |",
+                    t5.label, e.depth, t5.depth, e.vx, t5.vx, e.at_x[0], e.at_x[1], s.status, s.simulated_s, s.wall_s, s.volume.error_pct
+                )?;
+                let name = file.trim_end_matches(".json");
+                let sa_curve: Vec<(f64, f64)> =
+                    sa.x.iter()
+                        .zip(&sa.depth)
+                        .step_by(20)
+                        .map(|(&x, &d)| (x, d))
+                        .collect();
+                let sph: Vec<(f64, f64)> = stations.iter().map(|s| (s.x, s.depth)).collect();
+                chart(
+                    &plots.join(format!("{name}.svg")),
+                    &format!(
+                        "{} {}D, Δx {} m: depth at t = {} s",
+                        case.profile, case.dimensions, s.particle_spacing_m, s.simulated_s
+                    ),
+                    "x (m)",
+                    "depth (m)",
+                    vec![
+                        Curve::line("semi-analytical (RK4)", sa_curve),
+                        Curve::points("SPH (gauges)", sph),
+                    ],
+                )?;
+                gvf_figs.push(name.to_string());
+            }
+            None => {
+                let e = r.result.as_ref().err().cloned().unwrap_or_default();
+                writeln!(
+                    md,
+                    "| {} | failed: {e} | {:.2e} | | {:.2e} | | {paper_vy} | | | | | |",
+                    t5.label, t5.depth, t5.vx
+                )?;
+            }
+        }
+    }
+    writeln!(md)?;
+    for name in gvf_figs {
+        writeln!(md, "![{name}](paper-cases/{name}.svg)\n")?;
+    }
+
+    // ---- B: waves ----
+    writeln!(md, "## B. Flood waves in a straight channel\n")?;
+    writeln!(
+        md,
+        "Discharge at the centre-line point gauges as {WAVE_WIDTH_M} m x depth x vx. The peak should \
+         attenuate along the channel for the diffusive wave and translate almost unchanged for \
+         the kinematic one; the rating curve (discharge against level) loops, widely for \
+         attenuation and narrowly for translation. Loop width: the largest level difference \
+         between rising and falling limb at equal discharge, at x = 7500 m.\n"
+    )?;
+    writeln!(md, "| run | peak Q at x = 500 m (m³/s, at s) | peak Q at x = 14500 m | ratio | loop width at 7500 m (m) | status | wall (s) | volume error (%) |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    let mut wave_figs = vec![];
+    for file in WAVE_CASES {
+        if !wanted(file, false) {
+            writeln!(md, "| {file} | not run | | | | | | |")?;
+            continue;
+        }
+        let r = run_one(file);
+        let Some((_, o)) = r.ok() else {
+            writeln!(
+                md,
+                "| {file} | failed: {} | | | | | | |",
+                r.result.as_ref().err().cloned().unwrap_or_default()
+            )?;
+            continue;
+        };
+        let q_of = |s: &floodsph_results::GaugeSample| Some(WAVE_WIDTH_M * s.depth? * s.vx?);
+        let find = |name: &str| o.gauges.iter().find(|g| g.name == name);
+        let p_first = find("x00500").and_then(|g| peak(g, q_of));
+        let p_last = find("x14500").and_then(|g| peak(g, q_of));
+        let loop_w = find("x07500").map(|g| loop_width_m(&rating_curve(g, Some(WAVE_WIDTH_M))));
+        let fmt_peak = |p: Option<(f64, f64)>| {
+            p.map_or("dry".to_string(), |(t, q)| format!("{q:.0} at {t:.0}"))
+        };
+        let ratio = match (p_first, p_last) {
+            (Some(a), Some(b)) => format!("{:.2}", b.1 / a.1),
+            _ => "–".into(),
+        };
+        let s = &o.summary;
+        writeln!(
+            md,
+            "| {file} | {} | {} | {ratio} | {} | {} | {:.0} | {:.1e} |",
+            fmt_peak(p_first),
+            fmt_peak(p_last),
+            loop_w.map_or("–".into(), |w| format!("{w:.3}")),
+            s.status,
+            s.wall_s,
+            s.volume.error_pct
+        )?;
+        let name = file.trim_end_matches(".json");
+        let hydro: Vec<Curve> = o
+            .gauges
+            .iter()
+            .map(|g| {
+                Curve::line(
+                    &g.name,
+                    g.samples
+                        .iter()
+                        .filter_map(|s| Some((s.t, q_of(s)?)))
+                        .collect(),
+                )
+            })
+            .collect();
+        chart(
+            &plots.join(format!("{name}_hydrographs.svg")),
+            &format!("{name}: discharge at the stations"),
+            "t (s)",
+            "Q (m³/s)",
+            hydro,
+        )?;
+        let rating: Vec<Curve> = ["x02500", "x07500", "x12500"]
+            .iter()
+            .filter_map(|n| find(n))
+            .map(|g| {
+                Curve::line(
+                    &g.name,
+                    rating_curve(g, Some(WAVE_WIDTH_M))
+                        .into_iter()
+                        .map(|(z, q)| (q, z))
+                        .collect(),
+                )
+            })
+            .collect();
+        chart(
+            &plots.join(format!("{name}_rating.svg")),
+            &format!("{name}: rating curves"),
+            "Q (m³/s)",
+            "level (m)",
+            rating,
+        )?;
+        wave_figs.push(name.to_string());
+    }
+    writeln!(md)?;
+    for name in wave_figs {
+        writeln!(md, "![{name} hydrographs](paper-cases/{name}_hydrographs.svg) ![{name} rating](paper-cases/{name}_rating.svg)\n")?;
+    }
+
+    // ---- C and D: EA tests, Table 6 ----
+    writeln!(md, "## C, D. Environment Agency tests 3 and 2 (Table 6)\n")?;
+    writeln!(
+        md,
+        "Volume lost = 100 x (∫Q dt − volume gained in the domain) / ∫Q dt (the domain is closed but \
+         for the inflow). Speed-up = the paper's run time / ours (different CPUs: theirs is not \
+         stated beyond \"a CPU\"; ours is this machine with the threads above).\n"
+    )?;
+    writeln!(md, "| case | file | volume lost ours (%) | paper | particles at the end ours | paper | run time ours (s) | paper | speed-up | status |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
+    let mut ea3_runs = vec![];
+    for (file, case, quick_case) in EA3_CASES {
+        let r = if wanted(file, quick_case) {
+            Some(run_one(file))
+        } else {
+            None
+        };
+        table6_row(&mut md, file, case, r.as_ref())?;
+        if let Some(r) = r {
+            ea3_runs.push(r);
+        }
+    }
+    let mut ea2_runs = vec![];
+    for (file, case) in EA2_CASES {
+        let r = if wanted(file, false) {
+            Some(run_one(file))
+        } else {
+            None
+        };
+        table6_row(&mut md, file, case, r.as_ref())?;
+        if let Some(r) = r {
+            ea2_runs.push(r);
+        }
+    }
+    writeln!(md)?;
+
+    // EA test 3: the troughs.
+    if !ea3_runs.is_empty() {
+        writeln!(md, "### EA test 3: levels in the troughs (P1 = (150, 50), P2 = (250, 50); bed {TEST3_TROUGH_BED_M} m, crest {} m)\n", ea::TEST3_CREST_M)?;
+        writeln!(md, "| file | P1 wet from (s) | P1 max level (m) | P1 at 900 s | P2 wet from (s) | P2 max level (m) | P2 at 900 s |")?;
+        writeln!(md, "|---|---|---|---|---|---|---|")?;
+        let mut by_point: [Vec<Curve>; 2] = [vec![], vec![]];
+        for r in &ea3_runs {
+            let Some((_, o)) = r.ok() else { continue };
+            let mut cells = vec![];
+            for (k, (name, _, _)) in ea::TEST3_POINTS.iter().enumerate() {
+                let Some(g) = o.gauges.iter().find(|g| g.name == *name) else {
+                    continue;
+                };
+                let levels: Vec<(f64, Option<f64>)> =
+                    g.samples.iter().map(|s| (s.t, s.level)).collect();
+                let wet = ea::first_wet(&levels, TEST3_TROUGH_BED_M, 0.01);
+                let max = g
+                    .samples
+                    .iter()
+                    .filter_map(|s| s.level)
+                    .fold(f64::NAN, f64::max);
+                let last = g.samples.last().and_then(|s| s.level);
+                cells.push(format!(
+                    "{} | {} | {}",
+                    wet.map_or("dry".into(), |t| format!("{t:.0}")),
+                    if max.is_nan() {
+                        "–".into()
+                    } else {
+                        format!("{max:.3}")
+                    },
+                    last.map_or("dry".into(), |z| format!("{z:.3}"))
+                ));
+                by_point[k].push(Curve::line(
+                    r.file.trim_end_matches(".json"),
+                    g.samples
+                        .iter()
+                        .map(|s| (s.t, s.level.unwrap_or(TEST3_TROUGH_BED_M)))
+                        .collect(),
+                ));
+            }
+            writeln!(md, "| {} | {} |", r.file, cells.join(" | "))?;
+        }
+        for (k, curves) in by_point.into_iter().enumerate() {
+            let name = ea::TEST3_POINTS[k].0;
+            chart(
+                &plots.join(format!("ea3_{name}.svg")),
+                &format!("EA test 3: level at {name} (bed where dry)"),
+                "t (s)",
+                "level (m)",
+                curves,
+            )?;
+            writeln!(md, "\n![EA test 3 {name}](paper-cases/ea3_{name}.svg)")?;
+        }
+        writeln!(md)?;
+    }
+    // EA test 2: the 16 points.
+    if !ea2_runs.is_empty() {
+        writeln!(
+            md,
+            "### EA test 2: depth at the 16 points at the end (48 h)\n"
+        )?;
+        let header: Vec<String> = (1..=16).map(|k| format!("p{k}")).collect();
+        writeln!(md, "| file | {} |", header.join(" | "))?;
+        writeln!(md, "|---|{}", "---|".repeat(16))?;
+        for r in &ea2_runs {
+            let Some((_, o)) = r.ok() else { continue };
+            let depths: Vec<String> = (1..=16)
+                .map(|k| {
+                    let g = o.gauges.iter().find(|g| g.name == format!("p{k}"));
+                    g.and_then(|g| g.samples.last())
+                        .and_then(|s| s.level)
+                        .map_or("dry".into(), |z| {
+                            format!("{:.3}", z - TEST2_POINT_BED_M[k - 1])
+                        })
+                })
+                .collect();
+            writeln!(md, "| {} | {} |", r.file, depths.join(" | "))?;
+            let name = r.file.trim_end_matches(".json");
+            let curves: Vec<Curve> = o
+                .gauges
+                .iter()
+                .enumerate()
+                .map(|(k, g)| {
+                    let bed = TEST2_POINT_BED_M.get(k).copied().unwrap_or(0.0);
+                    Curve::line(
+                        &g.name,
+                        g.samples
+                            .iter()
+                            .map(|s| (s.t / 3600.0, s.level.unwrap_or(bed)))
+                            .collect(),
+                    )
+                })
+                .collect();
+            chart(
+                &plots.join(format!("{name}.svg")),
+                &format!("{name}: level at the 16 points (bed where dry)"),
+                "t (h)",
+                "level (m)",
+                curves,
+            )?;
+        }
+        for r in &ea2_runs {
+            if r.ok().is_some() {
+                let name = r.file.trim_end_matches(".json");
+                writeln!(md, "\n![{name}](paper-cases/{name}.svg)")?;
+            }
+        }
+        writeln!(md)?;
+    }
+    writeln!(
+        md,
+        "Report generated in {:.0} s of wall time.",
+        started.elapsed().as_secs_f64()
+    )?;
+    let path = args.out.join("paper-cases.md");
+    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
+
+fn table6_row(
+    md: &mut String,
+    file: &str,
+    case: Option<u32>,
+    run: Option<&CaseRun>,
+) -> anyhow::Result<()> {
+    let t6 = case.and_then(paper::table6);
+    let (p_lost, p_particles, p_time) =
+        t6.map_or(("–".into(), "–".into(), "–".into()), |t| {
+            (
+                format!("{}", t.volume_lost_pct),
+                format!("{}", t.particles_final),
+                format!("{}", t.run_time_s),
+            )
+        });
+    let label = case.map_or("user".to_string(), |c| c.to_string());
+    match run.map(|r| (r, r.ok())) {
+        None => writeln!(
+            md,
+            "| {label} | {file} | not run | {p_lost} | | {p_particles} | | {p_time} | | |"
+        )?,
+        Some((r, None)) => writeln!(
+            md,
+            "| {label} | {file} | failed: {} | {p_lost} | | {p_particles} | | {p_time} | | |",
+            r.result.as_ref().err().cloned().unwrap_or_default()
+        )?,
+        Some((_, Some((p, o)))) => {
+            let s = &o.summary;
+            let expected = inflow_volume_m3(&p.scenario, s.simulated_s);
+            let gained = s.volume.final_m3 - s.volume.initial_m3 + s.volume.outflow_m3;
+            let lost = 100.0 * (expected - gained) / expected.max(1e-300);
+            let speed_up = t6.map_or("–".into(), |t| {
+                format!("{:.0}x", t.run_time_s / s.wall_s.max(1e-9))
+            });
+            writeln!(
+                md,
+                "| {label} | {file} | {lost:.1e} | {p_lost} | {} | {p_particles} | {:.1} | {p_time} | {speed_up} | {} |",
+                s.particles_final, s.wall_s, s.status
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// One curve of a chart.
+struct Curve {
+    label: String,
+    points: Vec<(f64, f64)>,
+    as_points: bool,
+}
+
+impl Curve {
+    fn line(label: &str, points: Vec<(f64, f64)>) -> Self {
+        Curve {
+            label: label.into(),
+            points,
+            as_points: false,
+        }
+    }
+    fn points(label: &str, points: Vec<(f64, f64)>) -> Self {
+        Curve {
+            label: label.into(),
+            points,
+            as_points: true,
+        }
+    }
+}
+
+/// An SVG line/point chart with a legend, axes fitted to the data.
+fn chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: Vec<Curve>,
+) -> anyhow::Result<()> {
+    let all = curves
+        .iter()
+        .flat_map(|c| c.points.iter())
+        .filter(|(x, y)| x.is_finite() && y.is_finite());
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for &(x, y) in all {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() || !y0.is_finite() {
+        // No data at all: an empty frame.
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    if x0 >= x1 {
+        (x0, x1) = (x0 - 0.5, x1 + 0.5);
+    }
+    if y0 >= y1 {
+        (y0, y1) = (y0 - 0.5, y1 + 0.5);
+    }
+    let pad = 0.05 * (y1 - y0);
+    let root = SVGBackend::new(path, (900, 500)).into_drawing_area();
+    let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("drawing {}: {e}", path.display());
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut ch = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+        .map_err(|e| err(&e))?;
+    ch.configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (k, c) in curves.into_iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        if c.as_points {
+            ch.draw_series(c.points.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(|e| err(&e))?
+                .label(c.label)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 3, color.filled()));
+        } else {
+            ch.draw_series(LineSeries::new(c.points, color.stroke_width(2)))
+                .map_err(|e| err(&e))?
+                .label(c.label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+    }
+    ch.configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
