@@ -133,6 +133,34 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         pool.current_num_threads()
     )?;
 
+    writeln!(md, "## How the cases are set\n")?;
+    for line in [
+        "- **M1/M2** (`paper_m{1,2}_{1d_100m,2d_100m,2d_10m}.json`): inflow of q x width at x = 0 \
+         (no velocity: the engine derives the normal depth), a `level` boundary at the downstream \
+         depth at x = L. Initial water: the expected profile in 1 km boxes (depth at each box's \
+         centre, velocity q/d), so that the run starts near the steady state.",
+        "- **Waves** (`paper_wave_*.json`): 2D, 15 km x 60 m, 10 m spacing; the paper gives the \
+         hydrographs only as figures: a linear rise from the base flow to the peak at half the \
+         time base and a linear fall back. Downstream a constant outflow at the base flow (as the \
+         paper) or a free outflow (`*_free.json`). Initial water: normal depth for the base flow, \
+         moving at its velocity.",
+        "- **EA test 3** cases 1–5 (`paper_ea3_case*.json`): the inflow velocity of Table 3 held \
+         constant while water enters, so the inflow depth follows the discharge and peaks at the \
+         table's depth. Case 4 used particle splitting in the paper; splitting is not implemented \
+         here: case 4 runs at 5 m spacing without splitting. `ea3_hydrograph.json`: the discharge \
+         only, as a user would give it.",
+        "- **EA test 2** cases 6–9 (`paper_ea2_case*.json`): as test 3. Case 7's depth x velocity \
+         (0.75 x 2.67 = 2.0 m²/s) carries the 20 m³/s peak over 10 m, not 100 m: its inflow \
+         segment is y = 1990..2000 m (our reading). `ea2_hydrograph.json`: the discharge only.",
+        "- **Terrain of the EA tests**: the EA DEMs extend beyond the modelled areas (test 3: \
+         x from −50, y from −20; test 2: 200 m on every side). `ascii_grid_file` cannot clip, so \
+         `scenarios/ea/` holds the DEMs cut to the modelled areas (whole cells, values \
+         unchanged): test 3 0..300 x 0..100 m, test 2 0..2000 x 0..2000 m (gzipped).",
+    ] {
+        writeln!(md, "{line}")?;
+    }
+    writeln!(md)?;
+
     // ---- A: steady profiles ----
     writeln!(md, "## A. Steady M1 and M2 profiles (Table 5)\n")?;
     writeln!(
