@@ -46,10 +46,10 @@ const GVF_CASES: [(&str, GvfCase, usize, bool); 6] = [
     ("paper_m2_2d_10m.json", paper::M2_2D, 5, false),
 ];
 const WAVE_CASES: [&str; 4] = [
-    "paper_wave_attenuation.json",
-    "paper_wave_attenuation_free.json",
     "paper_wave_translation.json",
+    "paper_wave_attenuation.json",
     "paper_wave_translation_free.json",
+    "paper_wave_attenuation_free.json",
 ];
 /// (file, Table 6 case, in the quick report)
 const EA3_CASES: [(&str, Option<u32>, bool); 6] = [
@@ -120,6 +120,12 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         CaseRun { file, result }
     };
 
+    // The Markdown so far is written after every case, so that a long report that is stopped
+    // still leaves what it has.
+    let md_path = args.out.join("paper-cases.md");
+    let save = |md: &str| {
+        std::fs::write(&md_path, md).with_context(|| format!("writing {}", md_path.display()))
+    };
     let mut md = String::new();
     writeln!(md, "# The cases of the SPH-SWE paper, run by floodsph\n")?;
     writeln!(
@@ -237,108 +243,11 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
                 )?;
             }
         }
+        save(&md)?;
     }
     writeln!(md)?;
     for name in gvf_figs {
         writeln!(md, "![{name}](paper-cases/{name}.svg)\n")?;
-    }
-
-    // ---- B: waves ----
-    writeln!(md, "## B. Flood waves in a straight channel\n")?;
-    writeln!(
-        md,
-        "Discharge at the centre-line point gauges as {WAVE_WIDTH_M} m x depth x vx. The peak should \
-         attenuate along the channel for the diffusive wave and translate almost unchanged for \
-         the kinematic one; the rating curve (discharge against level) loops, widely for \
-         attenuation and narrowly for translation. Loop width: the largest level difference \
-         between rising and falling limb at equal discharge, at x = 7500 m.\n"
-    )?;
-    writeln!(md, "| run | peak Q at x = 500 m (m³/s, at s) | peak Q at x = 14500 m | ratio | loop width at 7500 m (m) | status | wall (s) | volume error (%) |")?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
-    let mut wave_figs = vec![];
-    for file in WAVE_CASES {
-        if !wanted(file, false) {
-            writeln!(md, "| {file} | not run | | | | | | |")?;
-            continue;
-        }
-        let r = run_one(file);
-        let Some((_, o)) = r.ok() else {
-            writeln!(
-                md,
-                "| {file} | failed: {} | | | | | | |",
-                r.result.as_ref().err().cloned().unwrap_or_default()
-            )?;
-            continue;
-        };
-        let q_of = |s: &floodsph_results::GaugeSample| Some(WAVE_WIDTH_M * s.depth? * s.vx?);
-        let find = |name: &str| o.gauges.iter().find(|g| g.name == name);
-        let p_first = find("x00500").and_then(|g| peak(g, q_of));
-        let p_last = find("x14500").and_then(|g| peak(g, q_of));
-        let loop_w = find("x07500").map(|g| loop_width_m(&rating_curve(g, Some(WAVE_WIDTH_M))));
-        let fmt_peak = |p: Option<(f64, f64)>| {
-            p.map_or("dry".to_string(), |(t, q)| format!("{q:.0} at {t:.0}"))
-        };
-        let ratio = match (p_first, p_last) {
-            (Some(a), Some(b)) => format!("{:.2}", b.1 / a.1),
-            _ => "–".into(),
-        };
-        let s = &o.summary;
-        writeln!(
-            md,
-            "| {file} | {} | {} | {ratio} | {} | {} | {:.0} | {:.1e} |",
-            fmt_peak(p_first),
-            fmt_peak(p_last),
-            loop_w.map_or("–".into(), |w| format!("{w:.3}")),
-            s.status,
-            s.wall_s,
-            s.volume.error_pct
-        )?;
-        let name = file.trim_end_matches(".json");
-        let hydro: Vec<Curve> = o
-            .gauges
-            .iter()
-            .map(|g| {
-                Curve::line(
-                    &g.name,
-                    g.samples
-                        .iter()
-                        .filter_map(|s| Some((s.t, q_of(s)?)))
-                        .collect(),
-                )
-            })
-            .collect();
-        chart(
-            &plots.join(format!("{name}_hydrographs.svg")),
-            &format!("{name}: discharge at the stations"),
-            "t (s)",
-            "Q (m³/s)",
-            hydro,
-        )?;
-        let rating: Vec<Curve> = ["x02500", "x07500", "x12500"]
-            .iter()
-            .filter_map(|n| find(n))
-            .map(|g| {
-                Curve::line(
-                    &g.name,
-                    rating_curve(g, Some(WAVE_WIDTH_M))
-                        .into_iter()
-                        .map(|(z, q)| (q, z))
-                        .collect(),
-                )
-            })
-            .collect();
-        chart(
-            &plots.join(format!("{name}_rating.svg")),
-            &format!("{name}: rating curves"),
-            "Q (m³/s)",
-            "level (m)",
-            rating,
-        )?;
-        wave_figs.push(name.to_string());
-    }
-    writeln!(md)?;
-    for name in wave_figs {
-        writeln!(md, "![{name} hydrographs](paper-cases/{name}_hydrographs.svg) ![{name} rating](paper-cases/{name}_rating.svg)\n")?;
     }
 
     // ---- C and D: EA tests, Table 6 ----
@@ -359,6 +268,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
             None
         };
         table6_row(&mut md, file, case, r.as_ref())?;
+        save(&md)?;
         if let Some(r) = r {
             ea3_runs.push(r);
         }
@@ -371,6 +281,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
             None
         };
         table6_row(&mut md, file, case, r.as_ref())?;
+        save(&md)?;
         if let Some(r) = r {
             ea2_runs.push(r);
         }
@@ -486,14 +397,112 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         }
         writeln!(md)?;
     }
+    // ---- B: waves ----
+    writeln!(md, "## B. Flood waves in a straight channel\n")?;
+    writeln!(
+        md,
+        "Discharge at the centre-line point gauges as {WAVE_WIDTH_M} m x depth x vx. The peak should \
+         attenuate along the channel for the diffusive wave and translate almost unchanged for \
+         the kinematic one; the rating curve (discharge against level) loops, widely for \
+         attenuation and narrowly for translation. Loop width: the largest level difference \
+         between rising and falling limb at equal discharge, at x = 7500 m.\n"
+    )?;
+    writeln!(md, "| run | peak Q at x = 500 m (m³/s, at s) | peak Q at x = 14500 m | ratio | loop width at 7500 m (m) | status | wall (s) | volume error (%) |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    let mut wave_figs = vec![];
+    for file in WAVE_CASES {
+        if !wanted(file, false) {
+            writeln!(md, "| {file} | not run | | | | | | |")?;
+            continue;
+        }
+        let r = run_one(file);
+        let Some((_, o)) = r.ok() else {
+            writeln!(
+                md,
+                "| {file} | failed: {} | | | | | | |",
+                r.result.as_ref().err().cloned().unwrap_or_default()
+            )?;
+            continue;
+        };
+        let q_of = |s: &floodsph_results::GaugeSample| Some(WAVE_WIDTH_M * s.depth? * s.vx?);
+        let find = |name: &str| o.gauges.iter().find(|g| g.name == name);
+        let p_first = find("x00500").and_then(|g| peak(g, q_of));
+        let p_last = find("x14500").and_then(|g| peak(g, q_of));
+        let loop_w = find("x07500").map(|g| loop_width_m(&rating_curve(g, Some(WAVE_WIDTH_M))));
+        let fmt_peak = |p: Option<(f64, f64)>| {
+            p.map_or("dry".to_string(), |(t, q)| format!("{q:.0} at {t:.0}"))
+        };
+        let ratio = match (p_first, p_last) {
+            (Some(a), Some(b)) => format!("{:.2}", b.1 / a.1),
+            _ => "–".into(),
+        };
+        let s = &o.summary;
+        writeln!(
+            md,
+            "| {file} | {} | {} | {ratio} | {} | {} | {:.0} | {:.1e} |",
+            fmt_peak(p_first),
+            fmt_peak(p_last),
+            loop_w.map_or("–".into(), |w| format!("{w:.3}")),
+            s.status,
+            s.wall_s,
+            s.volume.error_pct
+        )?;
+        let name = file.trim_end_matches(".json");
+        let hydro: Vec<Curve> = o
+            .gauges
+            .iter()
+            .map(|g| {
+                Curve::line(
+                    &g.name,
+                    g.samples
+                        .iter()
+                        .filter_map(|s| Some((s.t, q_of(s)?)))
+                        .collect(),
+                )
+            })
+            .collect();
+        chart(
+            &plots.join(format!("{name}_hydrographs.svg")),
+            &format!("{name}: discharge at the stations"),
+            "t (s)",
+            "Q (m³/s)",
+            hydro,
+        )?;
+        let rating: Vec<Curve> = ["x02500", "x07500", "x12500"]
+            .iter()
+            .filter_map(|n| find(n))
+            .map(|g| {
+                Curve::line(
+                    &g.name,
+                    rating_curve(g, Some(WAVE_WIDTH_M))
+                        .into_iter()
+                        .map(|(z, q)| (q, z))
+                        .collect(),
+                )
+            })
+            .collect();
+        chart(
+            &plots.join(format!("{name}_rating.svg")),
+            &format!("{name}: rating curves"),
+            "Q (m³/s)",
+            "level (m)",
+            rating,
+        )?;
+        wave_figs.push(name.to_string());
+        save(&md)?;
+    }
+    writeln!(md)?;
+    for name in wave_figs {
+        writeln!(md, "![{name} hydrographs](paper-cases/{name}_hydrographs.svg) ![{name} rating](paper-cases/{name}_rating.svg)\n")?;
+    }
+
     writeln!(
         md,
         "Report generated in {:.0} s of wall time.",
         started.elapsed().as_secs_f64()
     )?;
-    let path = args.out.join("paper-cases.md");
-    std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
-    eprintln!("wrote {}", path.display());
+    save(&md)?;
+    eprintln!("wrote {}", md_path.display());
     Ok(())
 }
 

@@ -13,7 +13,11 @@ fn check(prefixes: &[&str]) {
         }
         let prepared = load_scenario(&path).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert!(
-            prepared.scenario.name.as_deref().is_some_and(|n| n.len() > 20),
+            prepared
+                .scenario
+                .name
+                .as_deref()
+                .is_some_and(|n| n.len() > 20),
             "{file}: the name says how the case was set"
         );
         seen += 1;
