@@ -51,13 +51,13 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
 }
 
 #[test]
-#[ignore = "level boundary overfills (8.7 m at x = 9950 against a 5 m stage at 40000 s) and the inflow end piles up (3.0 m at x = 50): Error d 1.41 vs bar 2.84e-3, Error vx 0.22 vs 8.7e-4; the summary's inflow 81485 m3 books the level boundary's inflow with the 80000 m3 of the inflow"]
+#[ignore = "with main 8d72fcf the downstream level boundary wanders above its 5 m stage and the backwater sits too high: Error d 1.72 (at x = 5550) vs bar 2.84e-3, Error vx 0.26 vs 8.7e-4, not steady by 40000 s; inflow (80000 m3 exact) and volume balance (1.6e-13 %) pass"]
 fn m1_1d_100m() {
     check("paper_m1_1d_100m.json", M1_1D, 0);
 }
 
 #[test]
-#[ignore = "inflow end piles up (8.1 m at x = 50 at 40000 s) and the level boundary holds 1.3 m against a 1.0 m stage: Error d 1.90 vs bar 1.16e-2, Error vx 0.65 vs 4.9e-3 (interior x 500..15000 within 2 % of the profile); inflow and volume balance pass"]
+#[ignore = "with main 8d72fcf the inflow end piles up (Error d 2.39, Error vx 0.99, both at x = 50) vs bars 1.16e-2 and 4.9e-3; away from the ends (300 m) Error d was 2.6e-2 and Error vx 9.6e-3 with e99725a; inflow (exact) and volume balance pass"]
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }
