@@ -43,6 +43,8 @@ enum Command {
     Validate { file: PathBuf },
     /// Measure solver throughput (particle-steps per second) against particles and threads.
     Bench(crate::bench::BenchArgs),
+    /// Run the paper's cases (CASES.md) and write paper-cases.md with SVG plots.
+    Report(crate::report::ReportArgs),
     /// Run the job service (HTTP API, job queue in SQLite, worker pool); see docs/service.md.
     Serve(floodsph_server::ServeArgs),
 }
@@ -67,6 +69,7 @@ pub fn main() -> ExitCode {
             quiet,
         } => run(&file, &out, threads, quiet),
         Command::Bench(args) => crate::bench::run(&args),
+        Command::Report(args) => crate::report::run(args),
         Command::Serve(args) => floodsph_server::serve_blocking(args).map_err(anyhow::Error::from),
         Command::Validate { file } => load(&file).map(|p| {
             println!(
