@@ -31,7 +31,6 @@ fn steady_profiles_waves_and_ea_test_3_prepare() {
 }
 
 #[test]
-#[ignore = "needs ascii_grid_file to read .gz (the observer work on main): the clipped test 2 DEM is gzipped"]
 fn ea_test_2_prepares() {
     check(&["paper_ea2", "ea2_"]);
 }
