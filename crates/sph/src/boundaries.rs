@@ -17,7 +17,7 @@
 //!   (u_B = u_I + 2(√(g d_B) − √(g d_I)); onto a dry bed the dam-break state at the gate,
 //!   d = 4/9 d_B, u = 2/3 √(g d_B)), emitted as for an inflow.
 
-use crate::sim::{Simulation, GRAVITY, WATER_DENSITY};
+use crate::sim::{Seed as Emission, Simulation, GRAVITY, WATER_DENSITY};
 use crate::walls::{Domain, EdgeRule, OpenEdge};
 use floodsph_scenario::{series_at, series_integral, Boundary, Prepared, Series, ValueOrSeries};
 
@@ -187,16 +187,6 @@ pub(crate) struct ReservoirPoint {
     pub depth: f64,
     /// Its share of the plan area (1D: of the length).
     pub area: f64,
-}
-
-/// A row of particles to append.
-pub(crate) struct Emission {
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-    pub vx: Vec<f64>,
-    pub vy: Vec<f64>,
-    pub mass: Vec<f64>,
-    pub density: Vec<f64>,
 }
 
 impl OpenBoundaries {

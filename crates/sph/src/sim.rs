@@ -9,7 +9,7 @@
 //! slow a particle to rest but never reverse it.
 
 use crate::bed::{BedSample, BedSurface};
-use crate::boundaries::{Emission, OpenBoundaries};
+use crate::boundaries::OpenBoundaries;
 use crate::kernel::CubicSpline;
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
@@ -119,7 +119,8 @@ pub struct Simulation {
     pub wall_reflections: u64,
 }
 
-/// Initial particles: positions, velocities, masses and first guesses of their densities.
+/// New particles (the initial lattice, or a row an inflow emits): positions, velocities, masses
+/// and first guesses of their densities.
 pub(crate) struct Seed {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
@@ -530,7 +531,7 @@ impl Simulation {
 
     /// Append new fluid particles (ghosts must have been truncated). Their smoothing length
     /// follows h = smoothing_ratio (m / ρ)^(1/D), as the initial lattice's does.
-    pub(crate) fn append_particles(&mut self, e: Emission) {
+    pub(crate) fn append_particles(&mut self, e: Seed) {
         let dim = self.params.dim as i32;
         let ratio = self.params.smoothing_ratio;
         for k in 0..e.x.len() {

@@ -16,12 +16,7 @@ pub struct Mirror {
     /// What happens to a vector (velocity): `m` across a wall (the normal component reverses),
     /// the identity across an open boundary (the flow continues through it).
     pub v: [f64; 4],
-    /// The level boundary whose stage sets the ghost's depth, or [`NO_LEVEL`].
-    pub level: u16,
 }
-
-/// [`Mirror::level`] of a ghost whose depth is its source's.
-pub const NO_LEVEL: u16 = u16::MAX;
 
 const IDENTITY: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
 
@@ -48,22 +43,15 @@ impl Mirror {
             m,
             t: [2.0 * an * nx, 2.0 * an * ny],
             v: m,
-            level: NO_LEVEL,
         }
     }
 
-    /// The ghost map of an edge with rule `rule` of boundary `boundary`, for ghosts reaching
-    /// `reach` into the domain. A wall mirrors. An open edge translates the strip of water within
-    /// `reach` of it outward by `reach`: a mirror image would approach its source as the water
-    /// flows out (or recede as it flows in), and the summed density would see a wall; the
-    /// translated copy moves with the flow, so the edge continues the water as it is.
-    fn of_edge(
-        normal: [f64; 2],
-        point: [f64; 2],
-        rule: EdgeRule,
-        boundary: u16,
-        reach: f64,
-    ) -> Mirror {
+    /// The ghost map of an edge with rule `rule`, for ghosts reaching `reach` into the domain.
+    /// A wall mirrors. An open (inflow) edge translates the strip of water within `reach` of it
+    /// outward by `reach`: a mirror image would recede from its source as the water flows in,
+    /// and the summed density would see a wall; the translated copy moves with the flow, so
+    /// the edge continues the water as it is.
+    fn of_edge(normal: [f64; 2], point: [f64; 2], rule: EdgeRule, reach: f64) -> Mirror {
         if rule == EdgeRule::Wall {
             return Mirror::across(normal, point);
         }
@@ -71,11 +59,6 @@ impl Mirror {
             m: IDENTITY,
             t: [-reach * normal[0], -reach * normal[1]],
             v: IDENTITY,
-            level: if rule == EdgeRule::Level {
-                boundary
-            } else {
-                NO_LEVEL
-            },
         }
     }
 
@@ -89,11 +72,6 @@ impl Mirror {
                 a[2] * first.t[0] + a[3] * first.t[1] + self.t[1],
             ],
             v: compose(&self.v, &first.v),
-            level: if self.level != NO_LEVEL {
-                self.level
-            } else {
-                first.level
-            },
         }
     }
 
@@ -445,7 +423,7 @@ impl Walls {
                         continue;
                     }
                     if d < reach {
-                        out[n] = Mirror::of_edge(normal, [at, 0.0], rule, boundary, reach);
+                        out[n] = Mirror::of_edge(normal, [at, 0.0], rule, reach);
                         n += 1;
                     }
                 }
@@ -567,7 +545,7 @@ impl PlanWalls {
         let mut n = 0;
         for &k in &walls[..n_walls] {
             let s = &self.segments[k];
-            out[n] = Mirror::of_edge(s.normal, s.a, s.rule, s.boundary, reach_of(s));
+            out[n] = Mirror::of_edge(s.normal, s.a, s.rule, reach_of(s));
             n += 1;
         }
         // Corners: the ghost of the ghost for every pair of walls that are not parallel.
