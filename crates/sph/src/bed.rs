@@ -145,14 +145,26 @@ fn full_stencils(g: &Grid) -> Vec<bool> {
 /// values (rows north first).
 #[inline]
 fn grid_fast(g: &Grid, i: usize, j: usize, tx: f64, ty: f64) -> BedSample {
-    let cs = g.cell_size;
+    bicubic(tx, ty, g.cell_size, |b| {
+        // Node row j + b - 1 from the south.
+        let start = (g.nrows - j - b) * g.ncols + i - 1;
+        let mut row = [0.0; 4];
+        row.copy_from_slice(&g.values[start..start + 4]);
+        row
+    })
+}
+
+/// The Catmull-Rom bicubic at (tx, ty) within a 4 x 4 stencil whose rows (from the south,
+/// each west to east) `row(b)` gives, with its first and second derivatives. The fast and the
+/// general path both come here: the same operations in the same order, so the same bits.
+#[inline]
+fn bicubic(tx: f64, ty: f64, cs: f64, row: impl Fn(usize) -> [f64; 4]) -> BedSample {
     let (wx, dx, ddx) = catmull_rom(tx);
     let (wy, dy, ddy) = catmull_rom(ty);
     let mut out = BedSample::default();
     for b in 0..4 {
-        // Node row j + b - 1 from the south.
-        let start = (g.nrows - j - b) * g.ncols + i - 1;
-        let row = &g.values[start..start + 4];
+        // Interpolate each row of the stencil along x first.
+        let row = row(b);
         let (mut f, mut fx, mut fxx) = (0.0, 0.0, 0.0);
         for a in 0..4 {
             f += wx[a] * row[a];
@@ -166,7 +178,6 @@ fn grid_fast(g: &Grid, i: usize, j: usize, tx: f64, ty: f64) -> BedSample {
         out.d2z_dy2 += ddy[b] * f;
         out.d2z_dxdy += dy[b] * fx;
     }
-    // The same operations in the same order as the general path: the same bits.
     out.dz_dx /= cs;
     out.dz_dy /= cs;
     out.d2z_dx2 /= cs * cs;
@@ -239,34 +250,13 @@ fn grid(g: &Grid, full_stencil: &[bool], x: f64, y: f64) -> BedSample {
             }
         };
     }
-    let (wx, dx, ddx) = catmull_rom(tx);
-    let (wy, dy, ddy) = catmull_rom(ty);
-    let mut out = BedSample::default();
-    for b in 0..4 {
-        // Interpolate each row of the stencil along x first.
+    bicubic(tx, ty, cs, |b| {
         let mut row = [0.0; 4];
         for (a, r) in row.iter_mut().enumerate() {
             *r = node(i as isize + a as isize - 1, j as isize + b as isize - 1);
         }
-        let (mut f, mut fx, mut fxx) = (0.0, 0.0, 0.0);
-        for a in 0..4 {
-            f += wx[a] * row[a];
-            fx += dx[a] * row[a];
-            fxx += ddx[a] * row[a];
-        }
-        out.z += wy[b] * f;
-        out.dz_dx += wy[b] * fx;
-        out.d2z_dx2 += wy[b] * fxx;
-        out.dz_dy += dy[b] * f;
-        out.d2z_dy2 += ddy[b] * f;
-        out.d2z_dxdy += dy[b] * fx;
-    }
-    out.dz_dx /= cs;
-    out.dz_dy /= cs;
-    out.d2z_dx2 /= cs * cs;
-    out.d2z_dy2 /= cs * cs;
-    out.d2z_dxdy /= cs * cs;
-    out
+        row
+    })
 }
 
 /// The value at node (c, r), or if that is outside the domain the nearest valid one in a
