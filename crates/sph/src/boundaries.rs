@@ -17,7 +17,7 @@
 //!   (u_B = u_I + 2(√(g d_B) − √(g d_I)); onto a dry bed the dam-break state at the gate,
 //!   d = 4/9 d_B, u = 2/3 √(g d_B)), emitted as for an inflow.
 
-use crate::sim::{Seed as Emission, Simulation, GRAVITY, WATER_DENSITY};
+use crate::sim::{Seed, Simulation, GRAVITY, SEARCH_MARGIN, WATER_DENSITY};
 use crate::walls::{Domain, EdgeRule, OpenEdge};
 use floodsph_scenario::{series_at, series_integral, Boundary, Prepared, Series, ValueOrSeries};
 
@@ -125,26 +125,27 @@ impl OpenBoundaries {
             }
             for i in 0..sim_x.len() {
                 let (d, f) = o.project(sim_x[i], sim_y[i]);
-                if d >= 0.0 && d < reach && (-0.01..=1.01).contains(&f) {
-                    let out = &mut self.outfall;
+                if d >= 0.0 && d < reach && OpenBoundary::alongside(f) {
                     let (x, y) = (
                         sim_x[i] - reach * o.inward[0],
                         sim_y[i] - reach * o.inward[1],
                     );
                     let slope = state.bed_slope[i];
-                    out.x.push(x);
-                    out.y.push(y);
-                    out.vx.push(state.vx[i]);
-                    out.vy.push(state.vy[i]);
-                    out.mass.push(state.mass[i]);
-                    out.density.push(state.density[i]);
-                    out.smoothing_length.push(state.smoothing_length[i]);
-                    out.pressure.push(state.pressure[i]);
-                    out.bed_z.push(
-                        state.bed_z[i] + slope[0] * (x - sim_x[i]) + slope[1] * (y - sim_y[i]),
-                    );
-                    out.bed_slope.push(slope);
-                    out.boundary.push(k as u16);
+                    self.outfall.push(OutfallPoint {
+                        x,
+                        y,
+                        vx: state.vx[i],
+                        vy: state.vy[i],
+                        mass: state.mass[i],
+                        density: state.density[i],
+                        smoothing_length: state.smoothing_length[i],
+                        pressure: state.pressure[i],
+                        bed_z: state.bed_z[i]
+                            + slope[0] * (x - sim_x[i])
+                            + slope[1] * (y - sim_y[i]),
+                        bed_slope: slope,
+                        boundary: k as u16,
+                    });
                 }
             }
         }
@@ -163,7 +164,36 @@ pub(crate) struct OutfallSource<'a> {
     pub bed_slope: &'a [[f64; 2]],
 }
 
+/// One point entering an outfall.
+struct OutfallPoint {
+    x: f64,
+    y: f64,
+    vx: f64,
+    vy: f64,
+    mass: f64,
+    density: f64,
+    smoothing_length: f64,
+    pressure: f64,
+    bed_z: f64,
+    bed_slope: [f64; 2],
+    boundary: u16,
+}
+
 impl Outfall {
+    fn push(&mut self, p: OutfallPoint) {
+        self.x.push(p.x);
+        self.y.push(p.y);
+        self.vx.push(p.vx);
+        self.vy.push(p.vy);
+        self.mass.push(p.mass);
+        self.density.push(p.density);
+        self.smoothing_length.push(p.smoothing_length);
+        self.pressure.push(p.pressure);
+        self.bed_z.push(p.bed_z);
+        self.bed_slope.push(p.bed_slope);
+        self.boundary.push(p.boundary);
+    }
+
     fn swap_remove(&mut self, k: usize) {
         self.x.swap_remove(k);
         self.y.swap_remove(k);
@@ -409,7 +439,7 @@ impl OpenBoundaries {
                     .into_par_iter()
                     .filter_map(|i| {
                         let (d, f) = o.project(x[i], y[i]);
-                        (d >= 0.0 && d < reach && (-0.01..=1.01).contains(&f)).then(|| {
+                        (d >= 0.0 && d < reach && OpenBoundary::alongside(f)).then(|| {
                             let area = mass[i] / density[i];
                             let spacing = if dim == 1 { area } else { area.sqrt() };
                             let w = (std::f64::consts::PI * d / reach).sin().powi(2);
@@ -580,7 +610,7 @@ impl Simulation {
         let rho_w = WATER_DENSITY;
         // The outfall carries on; what is a reach beyond its edge is gone.
         let dt = t1 - t0;
-        let reach_spacings = 2.0 * self.support_margin() * self.params.smoothing_ratio;
+        let reach_spacings = 2.0 * SEARCH_MARGIN * self.params.smoothing_ratio;
         {
             let out = &mut self.open.outfall;
             let list = &self.open.list;
@@ -610,25 +640,26 @@ impl Simulation {
                 removed = true;
                 let volume = self.mass[i] / rho_w;
                 self.open.book_exit(b as usize, volume);
-                let out = &mut self.open.outfall;
-                out.x.push(self.x[i]);
-                out.y.push(self.y[i]);
-                out.vx.push(self.vx[i]);
-                out.vy.push(self.vy[i]);
-                out.mass.push(self.mass[i]);
-                out.density.push(self.density[i]);
-                out.smoothing_length.push(self.smoothing_length[i]);
-                out.pressure.push(self.pressure[i]);
                 let below = &self.bed_under[i];
-                out.bed_z.push(below.z);
-                out.bed_slope.push([below.dz_dx, below.dz_dy]);
-                out.boundary.push(b);
+                self.open.outfall.push(OutfallPoint {
+                    x: self.x[i],
+                    y: self.y[i],
+                    vx: self.vx[i],
+                    vy: self.vy[i],
+                    mass: self.mass[i],
+                    density: self.density[i],
+                    smoothing_length: self.smoothing_length[i],
+                    pressure: self.pressure[i],
+                    bed_z: below.z,
+                    bed_slope: [below.dz_dx, below.dz_dy],
+                    boundary: b,
+                });
             }
         }
         let spacing = self.open.spacing;
         let dim = self.open.dim;
         let dpd = self.params.density_per_depth;
-        let mut emissions: Vec<Emission> = Vec::new();
+        let mut emissions: Vec<Seed> = Vec::new();
         for k in 0..self.open.list.len() {
             let o = &self.open.list[k];
             match o.kind.clone() {
@@ -640,7 +671,7 @@ impl Simulation {
                         .filter(|&i| keep[i])
                         .filter_map(|i| {
                             let (d, f) = o.project(self.x[i], self.y[i]);
-                            (d <= 1.5 * spacing && (-0.01..=1.01).contains(&f))
+                            (d <= 1.5 * spacing && OpenBoundary::alongside(f))
                                 .then_some((d, self.id[i], i))
                         })
                         .collect();
@@ -696,7 +727,7 @@ impl Simulation {
                     let (mut volume, mut depth_sum, mut un_sum) = (0.0, 0.0, 0.0);
                     for (i, &kept) in keep.iter().enumerate() {
                         let (d, f) = o.project(self.x[i], self.y[i]);
-                        if kept && d <= 2.0 * spacing && (-0.01..=1.01).contains(&f) {
+                        if kept && d <= 2.0 * spacing && OpenBoundary::alongside(f) {
                             let v = self.mass[i] / self.density[i];
                             volume += v;
                             depth_sum += v * self.density[i] / dpd;
@@ -766,6 +797,13 @@ fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64
 }
 
 impl OpenBoundary {
+    /// Whether a point's foot along the segment (a fraction from `project`) lies on it, with a
+    /// little slack at its ends.
+    #[inline]
+    fn alongside(f: f64) -> bool {
+        (-0.01..=1.01).contains(&f)
+    }
+
     /// Signed distance of a point into the domain from the segment's line, and the position of
     /// its foot along the segment (as a fraction; 1D: 0.5).
     fn project(&self, x: f64, y: f64) -> (f64, f64) {
@@ -797,7 +835,7 @@ impl OpenBoundary {
         flush: bool,
         gap: f64,
         last: bool,
-    ) -> Option<Emission> {
+    ) -> Option<Seed> {
         if self.row.is_empty() || self.pending_m3 <= 0.0 {
             return None;
         }
@@ -831,7 +869,7 @@ impl OpenBoundary {
         let k = self.row.len();
         let along = if dim == 1 { 1.0 } else { self.width / k as f64 };
         let rows = volumes.len();
-        let mut e = Emission {
+        let mut e = Seed {
             x: Vec::with_capacity(rows * k),
             y: Vec::with_capacity(rows * k),
             vx: Vec::with_capacity(rows * k),

@@ -22,7 +22,7 @@ pub const WATER_DENSITY: f64 = 1000.0;
 /// Smoothing lengths may grow to this multiple of their initial value (thin water at fronts).
 pub(crate) const MAX_SMOOTHING_GROWTH: f64 = 25.0;
 /// Neighbour lists cover this multiple of the predicted smoothing length.
-const SEARCH_MARGIN: f64 = 1.2;
+pub(crate) const SEARCH_MARGIN: f64 = 1.2;
 /// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap.
 const DENSITY_TOLERANCE: f64 = 1e-8;
 const DENSITY_MAX_ITERATIONS: usize = 30;
@@ -678,11 +678,6 @@ impl Simulation {
                 .push(2.0 * SEARCH_MARGIN * out.smoothing_length[k]);
             self.bed_z.push(out.bed_z[k]);
         }
-    }
-
-    /// The neighbour search's margin over the smoothing length.
-    pub(crate) fn support_margin(&self) -> f64 {
-        SEARCH_MARGIN
     }
 
     /// Density and smoothing length by Newton–Raphson, each particle with its own h (gather),
