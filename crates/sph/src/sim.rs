@@ -60,8 +60,6 @@ pub struct Simulation {
     stage: Vec<f64>,
     /// The open boundary each fluid particle left through in this step's drift.
     pub(crate) exited: Vec<Option<u16>>,
-    /// The end of the run: inflow still owed then is emitted.
-    end_time_s: f64,
     /// Identity of the next particle created.
     next_id: u32,
     /// Number of fluid particles (the rest, up to `x.len()`, are ghosts).
@@ -121,6 +119,7 @@ pub struct Simulation {
 
 /// New particles (the initial lattice, or a row an inflow emits): positions, velocities, masses
 /// and first guesses of their densities.
+#[derive(Default)]
 pub(crate) struct Seed {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
@@ -147,7 +146,6 @@ impl Simulation {
             stage: open.stages(0.0),
             open,
             exited: vec![None; n],
-            end_time_s: prepared.scenario.duration_s,
             next_id: n as u32,
             n,
             ux: seed.vx.clone(),
@@ -249,9 +247,10 @@ impl Simulation {
         self.density[i] / self.params.density_per_depth
     }
 
-    /// Total water volume (m³): exact, since masses are fixed.
+    /// Total water volume (m³): the particles' (exact, since masses are fixed) and what the
+    /// inflows' buffers hold (less than a row each).
     pub fn volume_m3(&self) -> f64 {
-        self.mass[..self.n].iter().sum::<f64>() / WATER_DENSITY
+        self.mass[..self.n].iter().sum::<f64>() / WATER_DENSITY + self.open.held_m3()
     }
 
     /// The largest stable step: CFL · min h / (c + |v|).
@@ -275,7 +274,7 @@ impl Simulation {
         self.kick(half);
         self.drift(dt);
         let (t0, t1) = (self.t, self.t + dt);
-        self.apply_open_boundaries(t0, t1, t1 >= self.end_time_s * (1.0 - 1e-12));
+        self.apply_open_boundaries(t0, t1);
         self.stage = self.open.stages(t1);
         // Forces at the end of the step use the velocity predicted with the old acceleration.
         self.predict_velocity(half);
@@ -285,7 +284,7 @@ impl Simulation {
         self.steps += 1;
     }
 
-    /// v ← (v + a Δt) / (1 + Δt g n² |v| / R^{4/3}) (friction point-implicit).
+    /// v ← s (v + a Δt), s the friction factor (friction implicit in |v|).
     #[inline(never)]
     fn kick(&mut self, dt: f64) {
         let (ax, ay) = (&self.ax, &self.ay);
@@ -575,14 +574,6 @@ impl Simulation {
             .par_iter()
             .cloned()
             .reduce(|| 0.0, f64::max);
-        let shift = self.open.ghost_shifts(
-            &self.x[..n],
-            &self.y[..n],
-            &self.mass[..n],
-            &self.density[..n],
-            2.0 * SEARCH_MARGIN * self.params.smoothing_ratio,
-        );
-        let shift = &shift;
         let walls = &self.walls;
         let (x, y) = (&self.x, &self.y);
         self.ghost_blocks.resize_with(n.div_ceil(CHUNK), Vec::new);
@@ -593,7 +584,7 @@ impl Simulation {
                 found.clear();
                 let mut mirrors = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
                 for s in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    let k = walls.ghosts(x[s], y[s], reach, shift, &mut mirrors);
+                    let k = walls.ghosts(x[s], y[s], reach, &mut mirrors);
                     found.extend(mirrors[..k].iter().map(|m| (s as u32, *m)));
                 }
             });
@@ -629,40 +620,35 @@ impl Simulation {
                 self.ghost_mirror.push(mirror);
             }
         }
-        // Level boundaries' reservoirs, after the ghosts.
-        let h0 = self.params.smoothing_ratio * self.params.spacing_m;
-        let reservoir = self.open.reservoir(&self.stage, reach, &self.bed);
-        for p in reservoir {
+        // The buffers of inflow and level boundaries, after the ghosts.
+        let buffers = self.open.buffers(&self.stage, reach, &self.bed);
+        for p in buffers {
             let density = dpd * p.depth;
             self.x.push(p.x);
             self.y.push(p.y);
-            self.ux.push(0.0);
-            self.uy.push(0.0);
+            self.ux.push(p.vx);
+            self.uy.push(p.vy);
             self.mass.push(density * p.area);
             self.density.push(density);
-            self.smoothing_length.push(h0);
+            // h = η (m / ρ)^(1/D), as for water at this depth.
+            let h = self.params.smoothing_ratio
+                * if self.params.dim == 1 {
+                    p.area
+                } else {
+                    p.area.sqrt()
+                };
+            self.smoothing_length.push(h);
             self.pressure.push(GRAVITY / (2.0 * dpd));
             self.signal_speed.push(0.0);
             self.volume.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
-            self.search_radius.push(2.0 * h0);
+            self.search_radius.push(2.0 * h);
             self.bed_z.push(p.bed_z);
         }
-        // And the outfalls of free and draining level edges. A level edge's outfall stands at
-        // the stage: that is what draws the water inside down to it.
+        // And the outfalls of free edges.
         let out = &self.open.outfall;
         for k in 0..out.x.len() {
-            let stage = self.stage[out.boundary[k] as usize];
-            let (mass, density) = if stage.is_nan() {
-                (out.mass[k], out.density[k])
-            } else {
-                let depth = stage - out.bed_z[k];
-                if depth <= 0.0 {
-                    continue;
-                }
-                let density = dpd * depth;
-                (out.mass[k] * density / out.density[k], density)
-            };
+            let (mass, density) = (out.mass[k], out.density[k]);
             self.x.push(out.x[k]);
             self.y.push(out.y[k]);
             self.ux.push(out.vx[k]);
@@ -1143,7 +1129,11 @@ impl<'a> FrictionModel<'a> {
         }
     }
 
-    /// 1 / (1 + Δt g n² |v| / R^{4/3}), in (0, 1]: friction slows, never reverses.
+    /// The factor s with v_new = s w, where w is the velocity before friction, from backward Euler
+    /// in the friction alone: v_new (1 + Δt k |v_new|) = w with k = g n² / R^{4/3}, so
+    /// s = 2 / (1 + √(1 + 4 Δt k |w|)), in (0, 1]: friction slows, never reverses. Evaluating
+    /// |v| at w instead (the linearised form) biases a steady flow: k v² = a / (1 + Δt a / v),
+    /// 1.6 % slow and 1.7 % deep in the M2 channel at 100 m spacing.
     #[inline]
     fn factor(&self, x: f64, y: f64, density: f64, vx: f64, vy: f64, dt: f64) -> f64 {
         let n = self.manning.at(x, y);
@@ -1157,7 +1147,8 @@ impl<'a> FrictionModel<'a> {
             depth
         };
         let radius = radius.max(self.min_depth);
-        1.0 / (1.0 + dt * GRAVITY * n * n * norm(vx, vy) / radius.powf(4.0 / 3.0))
+        let stiffness = dt * GRAVITY * n * n * norm(vx, vy) / radius.powf(4.0 / 3.0);
+        2.0 / (1.0 + (1.0 + 4.0 * stiffness).sqrt())
     }
 }
 
@@ -1188,8 +1179,38 @@ mod tests {
                 }
             }
         }
-        // Explicit friction would reverse this thin, fast sheet in one step; implicit brings it near rest.
+        // Explicit friction would reverse this thin, fast sheet in one step (Δt k |v| = 49);
+        // backward Euler slows it to the root of v (1 + Δt k v) = 5 m/s, 0.665 m/s.
         let s = f.factor(0.0, 0.0, 1e-3 * WATER_DENSITY, 5.0, 0.0, 0.01);
-        assert!(s * 5.0 < 0.5 && s > 0.0);
+        let (v, dt_k) = (5.0 * s, 0.01 * GRAVITY * 0.01 / 1e-3_f64.powf(4.0 / 3.0));
+        assert!((v * (1.0 + dt_k * v) - 5.0).abs() < 1e-12 && v < 0.7, "{v}");
+    }
+
+    #[test]
+    fn friction_balances_the_slope_at_manning_speed_whatever_the_step() {
+        // Uniform flow: kicks of a = g S0 with friction converge to g n² v² / R^{4/3} = g S0.
+        let manning = ManningField::Uniform(0.02);
+        let p = Params {
+            dim: 2,
+            density_per_depth: WATER_DENSITY,
+            channel_width_m: 1.0,
+            cfl: 0.4,
+            smoothing_ratio: 1.2,
+            min_friction_depth_m: 1e-4,
+            stabilization: Stabilization::LaxFriedrichsMuscl,
+            spacing_m: 0.1,
+            max_smoothing_length: 1.0,
+        };
+        let f = FrictionModel::new(&p, &manning);
+        let (depth, slope): (f64, f64) = (2.0, 1e-3);
+        let exact = depth.powf(2.0 / 3.0) * slope.sqrt() / 0.02;
+        for dt in [0.5, 3.0, 30.0] {
+            let mut v = 0.0;
+            for _ in 0..100_000 {
+                let w = v + dt * GRAVITY * slope;
+                v = w * f.factor(0.0, 0.0, depth * WATER_DENSITY, w, 0.0, dt);
+            }
+            assert!((v - exact).abs() <= 1e-9 * exact, "dt {dt}: {v} vs {exact}");
+        }
     }
 }
