@@ -2,20 +2,25 @@
 //!
 //! Every open boundary books the volume it passes, so the volume balance closes to round-off:
 //! - **inflow**: the volume owed to the domain, ∫Q dt, is carried in an accumulator from step to
-//!   step; whenever it holds a row's worth (inflow depth x spacing x segment length) a row of
-//!   particles is emitted just inside the segment, moving inward at Q / (depth x length). What is
-//!   left when the hydrograph falls to zero (or the run ends) goes in as one last, thinner row,
-//!   so the volume that entered is ∫Q dt whatever the hydrograph's steepness or the spacing.
-//!   Without a user velocity the depth is Manning's normal depth at the local bed slope (the
-//!   critical depth where the bed is flat or rises, or frictionless).
+//!   step. Beyond the segment stands a buffer: rows at the inflow depth moving in at
+//!   Q / (depth x length), on a lattice placed by the accumulator, so that its first row reaches
+//!   the segment exactly when a row's worth (depth x spacing x length) is owed; that row then
+//!   becomes water. The water inside sees a continuous inflow (no seam, no translated copy of
+//!   itself), and the volume that entered is ∫Q dt whatever the hydrograph or the spacing: what
+//!   the buffer holds (less than a row) counts as water in the domain. When the hydrograph
+//!   falls to zero what is left goes in as one last, thinner row. Without a user velocity the
+//!   depth is Manning's normal depth at the local bed slope (the critical depth where the bed is
+//!   flat or rises, or frictionless).
 //! - **outflow**: a wall drained by a sink: ∫Q dt is owed out, and the particles nearest the
 //!   segment are removed while the debt covers at least half of each.
-//! - **free**: ghosts continue the flow across the segment (zero gradient); a particle that
-//!   crosses leaves.
-//! - **level**: as free, with the ghosts' depth set by the stage; where the stage stands above the
-//!   water inside, water enters at the discharge the characteristic relation gives
-//!   (u_B = u_I + 2(√(g d_B) − √(g d_I)); onto a dry bed the dam-break state at the gate,
-//!   d = 4/9 d_B, u = 2/3 √(g d_B)), emitted as for an inflow.
+//! - **free**: the particles that left carry on beyond the segment (an outfall), completing
+//!   the kernels inside as the continuing flow would; a particle that crosses leaves.
+//! - **level**: the stage is imposed, the velocity continued. Per row slot along the segment,
+//!   the water nearest the edge is continued beyond it by a buffer standing at the stage (its
+//!   mass, its velocity, the spacing of that mass at the stage's depth). Water that crosses
+//!   the segment outward leaves; where the water inside moves in by a spacing, the buffer's
+//!   first point has crossed the segment and becomes water. Onto a dry bed the buffer is the
+//!   dam-break state at a gate (d = 4/9 d_B, u = 2/3 √(g d_B)), emitted as for an inflow.
 
 use crate::sim::{Seed, Simulation, GRAVITY, SEARCH_MARGIN, WATER_DENSITY};
 use crate::walls::{Domain, EdgeRule, OpenEdge};
@@ -24,11 +29,6 @@ use floodsph_scenario::{series_at, series_integral, Boundary, Prepared, Series, 
 /// At most this many rows are emitted at one boundary in one step (the step is limited so that
 /// one suffices; this only guards a hydrograph that jumps).
 const MAX_ROWS_PER_STEP: usize = 8;
-/// A level boundary switches between filling and draining when the stage and the depth inside
-/// differ by this fraction.
-const LEVEL_HYSTERESIS: f64 = 0.02;
-/// Per step, the strip spacing moves this fraction of the way to the measured one.
-const STRIP_RELAXATION: f64 = 0.05;
 
 #[derive(Debug, Clone)]
 enum Kind {
@@ -67,12 +67,15 @@ pub(crate) struct OpenBoundary {
     manning: f64,
     /// Volume owed: into the domain (inflow, level) or out of it (outflow).
     pending_m3: f64,
-    /// Particle spacing in the strip along the edge (see `ghost_shifts`).
-    strip_spacing: f64,
-    /// A level boundary whose stage stands above the water inside: water enters from a
-    /// reservoir at rest. Otherwise the water inside continues across the edge (as for a free
-    /// boundary, at the stage's depth) and leaves.
-    filling: bool,
+    /// An inflow's buffer this step: depth and inward speed of the rows waiting outside the
+    /// segment (speed 0: no buffer).
+    buffer_depth: f64,
+    buffer_speed: f64,
+    /// A level's buffer stands at the stage (otherwise, onto a dry bed, at `buffer_depth`).
+    buffer_at_stage: bool,
+    /// A level edge with water next to it: per row slot, the water nearest the edge, which the
+    /// buffer continues beyond it at the stage.
+    edge_water: Vec<Option<EdgeWater>>,
     pub(crate) inflow_m3: f64,
     pub(crate) outflow_m3: f64,
 }
@@ -209,14 +212,36 @@ impl Outfall {
     }
 }
 
-/// A point of a level boundary's reservoir.
-pub(crate) struct ReservoirPoint {
+/// The particle of a row slot nearest a level edge.
+#[derive(Debug, Clone, Copy)]
+struct EdgeWater {
+    x: f64,
+    y: f64,
+    /// Its distance into the domain.
+    d: f64,
+    mass: f64,
+    vx: f64,
+    vy: f64,
+    /// Its spacing across the edge: m / (ρ x spacing along the edge).
+    spacing: f64,
+    /// The stage's depth at its slot.
+    gate_depth: f64,
+    /// The spacing across the edge of the buffer that continues it: its mass at the stage.
+    buffer_spacing: f64,
+    /// ρw (1D: ρw x channel width): density = this x depth.
+    density_per_depth: f64,
+}
+
+/// A point of an inflow's or a level boundary's buffer.
+pub(crate) struct BufferPoint {
     pub x: f64,
     pub y: f64,
     pub bed_z: f64,
     pub depth: f64,
     /// Its share of the plan area (1D: of the length).
     pub area: f64,
+    pub vx: f64,
+    pub vy: f64,
 }
 
 impl OpenBoundaries {
@@ -309,8 +334,10 @@ impl OpenBoundaries {
                     bed_slope,
                     manning,
                     pending_m3: 0.0,
-                    strip_spacing: 0.0,
-                    filling: true,
+                    buffer_depth: 0.0,
+                    buffer_speed: 0.0,
+                    buffer_at_stage: false,
+                    edge_water: Vec::new(),
                     inflow_m3: 0.0,
                     outflow_m3: 0.0,
                 };
@@ -398,83 +425,95 @@ impl OpenBoundaries {
         dt
     }
 
+    /// Volume that entered: what the rows carried in, and what an inflow's buffer holds (owed
+    /// to the domain, less than a row).
     pub(crate) fn inflow_m3(&self) -> f64 {
-        self.list.iter().map(|o| o.inflow_m3).sum()
+        self.list.iter().map(|o| o.inflow_m3).sum::<f64>() + self.held_m3()
+    }
+
+    /// Water held in the inflows' buffers: it entered by the hydrograph and is part of the
+    /// domain's volume, but is not a particle yet.
+    pub(crate) fn held_m3(&self) -> f64 {
+        self.list
+            .iter()
+            .filter(|o| matches!(o.kind, Kind::Inflow { .. }))
+            .map(|o| o.pending_m3)
+            .sum()
     }
 
     pub(crate) fn outflow_m3(&self) -> f64 {
         self.list.iter().map(|o| o.outflow_m3).sum()
     }
 
-    /// How far each open boundary's strip of water is copied outward as ghosts: the smallest
-    /// whole number of the strip's particle spacings that covers the search reach of a particle
-    /// at that spacing (`support_spacings` x spacing), so the copy continues the water across
-    /// the edge without a seam. The spacing is the strip's, (m/ρ)^(1/D) averaged over it with weights that vanish at its ends,
-    /// relaxed over about 20 steps: taken raw each step it made the copy jitter, and the
-    /// jitter fed back into the spacing. (Tied to the largest search radius anywhere, the copy
-    /// jumped whenever a thin particle far away grew its h, and each jump was a shock.)
-    pub(crate) fn ghost_shifts(
-        &mut self,
-        x: &[f64],
-        y: &[f64],
-        mass: &[f64],
-        density: &[f64],
-        support_spacings: f64,
-    ) -> Vec<f64> {
-        use rayon::prelude::*;
-        let dim = self.dim;
-        let nominal = self.spacing;
-        self.list
-            .iter_mut()
-            .map(|o| {
-                if !matches!(o.kind, Kind::Inflow { .. }) {
-                    // An outflow is a wall, mirrored as one; a free or draining level edge
-                    // has its outfall, a filling level edge its reservoir.
-                    return 0.0;
-                }
-                // Weighted by sin²(π d / reach), zero at both ends of the strip, so particles
-                // entering or leaving it do not make the estimate jump.
-                let reach = support_spacings * nominal;
-                let near: Vec<(f64, f64)> = (0..mass.len())
-                    .into_par_iter()
-                    .filter_map(|i| {
-                        let (d, f) = o.project(x[i], y[i]);
-                        (d >= 0.0 && d < reach && OpenBoundary::alongside(f)).then(|| {
-                            let area = mass[i] / density[i];
-                            let spacing = if dim == 1 { area } else { area.sqrt() };
-                            let w = (std::f64::consts::PI * d / reach).sin().powi(2);
-                            (w, spacing)
-                        })
-                    })
-                    .collect();
-                if o.strip_spacing <= 0.0 {
-                    o.strip_spacing = nominal;
-                }
-                let weight: f64 = near.iter().map(|p| p.0).sum();
-                if weight > 0.0 {
-                    let measured = near.iter().map(|p| p.0 * p.1).sum::<f64>() / weight;
-                    o.strip_spacing += STRIP_RELAXATION * (measured - o.strip_spacing);
-                }
-                o.strip_spacing * support_spacings.ceil()
-            })
-            .collect()
-    }
-
-    /// The reservoir outside every level boundary: rows of points at rest on the lattice of
-    /// the emission slots, a spacing apart, out to `reach`, standing at the stage. They complete
-    /// the kernels of the water inside as ghosts do; water that crosses into them leaves.
-    pub(crate) fn reservoir(
+    /// The buffers beyond the inflow and level edges, out to `reach`. They complete the kernels
+    /// of the water inside as ghosts do:
+    /// - an inflow's: rows at the inflow depth moving in at the inflow speed, on a lattice whose
+    ///   position is what the accumulator holds (its first row reaches the segment when a whole
+    ///   row is owed, and becomes water);
+    /// - a level edge's: per row slot, the water nearest the edge continued beyond it (its mass
+    ///   and velocity, the spacing of that mass at the stage's depth), standing at the stage;
+    ///   onto a dry bed, rows at the dam-break gate state, emitted as an inflow's.
+    pub(crate) fn buffers(
         &self,
         stages: &[f64],
         reach: f64,
         bed: &crate::bed::BedSurface,
-    ) -> Vec<ReservoirPoint> {
+    ) -> Vec<BufferPoint> {
         let s = self.spacing;
         let mut points = Vec::new();
         for (k, o) in self.list.iter().enumerate() {
-            if !matches!(o.kind, Kind::Level { .. }) || !o.filling {
-                continue;
+            // A level edge's buffer: the water nearest the edge continued beyond it, at the
+            // stage, with its mass and velocity.
+            for e in o.edge_water.iter().flatten() {
+                if e.gate_depth <= 0.0 {
+                    continue;
+                }
+                let mut back = 0.5 * (e.spacing + e.buffer_spacing);
+                while e.d - back > -reach {
+                    let (x, y) = (e.x - back * o.inward[0], e.y - back * o.inward[1]);
+                    // The bed continues from inside the edge with its slope there.
+                    let beyond = back - e.d;
+                    let (ix, iy) = (
+                        x + (beyond + 0.5 * s) * o.inward[0],
+                        y + (beyond + 0.5 * s) * o.inward[1],
+                    );
+                    let inner = bed.sample(ix, iy);
+                    let bed_z = inner.z + inner.dz_dx * (x - ix) + inner.dz_dy * (y - iy);
+                    let depth = stages[k] - bed_z;
+                    if depth > 0.0 {
+                        points.push(BufferPoint {
+                            x,
+                            y,
+                            bed_z,
+                            depth,
+                            area: e.mass / (e.density_per_depth * depth),
+                            vx: e.vx,
+                            vy: e.vy,
+                        });
+                    }
+                    back += e.buffer_spacing;
+                }
             }
+            match o.kind {
+                Kind::Inflow { .. } if o.buffer_speed > 0.0 => {}
+                Kind::Level { .. } if o.buffer_depth > 0.0 => {}
+                _ => continue,
+            }
+            let row_volume = o.buffer_depth * s * o.width;
+            let phase = (o.pending_m3 / row_volume).min(1.0);
+            let (first_offset, depth_of, velocity) = match o.kind {
+                Kind::Level { .. } if o.buffer_at_stage => (
+                    (phase - 1.0) * s,
+                    None,
+                    [o.buffer_speed * o.inward[0], o.buffer_speed * o.inward[1]],
+                ),
+                Kind::Inflow { .. } | Kind::Level { .. } => (
+                    (phase - 1.0) * s,
+                    Some(o.buffer_depth),
+                    [o.buffer_speed * o.inward[0], o.buffer_speed * o.inward[1]],
+                ),
+                _ => continue,
+            };
             let along = if self.dim == 1 {
                 1.0
             } else {
@@ -482,7 +521,7 @@ impl OpenBoundaries {
             };
             let rows = (reach / s).ceil() as usize;
             for r in 0..rows {
-                let offset = -(r as f64 + 0.5) * s;
+                let offset = first_offset - r as f64 * s;
                 for p in &o.row {
                     let (x, y) = (p[0] + offset * o.inward[0], p[1] + offset * o.inward[1]);
                     // The bed continues from inside the edge with its slope there.
@@ -491,17 +530,19 @@ impl OpenBoundaries {
                     let dx = x - (p[0] + 0.5 * s * o.inward[0]);
                     let dy = y - (p[1] + 0.5 * s * o.inward[1]);
                     let bed_z = inner.z + inner.dz_dx * dx + inner.dz_dy * dy;
-                    let depth = stages[k] - bed_z;
+                    let depth = depth_of.unwrap_or(stages[k] - bed_z);
                     if depth <= 0.0 {
                         continue;
                     }
                     let area = if self.dim == 1 { s } else { along * s };
-                    points.push(ReservoirPoint {
+                    points.push(BufferPoint {
                         x,
                         y,
                         bed_z,
                         depth,
                         area,
+                        vx: velocity[0],
+                        vy: velocity[1],
                     });
                 }
             }
@@ -599,9 +640,8 @@ fn inward_normal(domain: &Domain, a: [f64; 2], b: [f64; 2], spacing: f64) -> [f6
 impl Simulation {
     /// The open boundaries' work between the drift and the force evaluation of a step from
     /// `t0` to `t1`: particles that left are removed and booked, outflows drain, inflows and
-    /// level boundaries emit what they owe. `last` marks the run's final step: inflow still
-    /// owed is emitted then.
-    pub(crate) fn apply_open_boundaries(&mut self, t0: f64, t1: f64, last: bool) {
+    /// level boundaries emit what they owe.
+    pub(crate) fn apply_open_boundaries(&mut self, t0: f64, t1: f64) {
         if self.open.is_empty() {
             return;
         }
@@ -631,7 +671,7 @@ impl Simulation {
                 }
             }
         }
-        // Particles that crossed a free or level edge: booked, and on to the outfall.
+        // Particles that crossed a free or level edge: booked, and on to a free edge's outfall.
         let mut keep = vec![true; n];
         let mut removed = false;
         for (i, k) in keep.iter_mut().enumerate() {
@@ -640,6 +680,10 @@ impl Simulation {
                 removed = true;
                 let volume = self.mass[i] / rho_w;
                 self.open.book_exit(b as usize, volume);
+                if !matches!(self.open.list[b as usize].kind, Kind::Free) {
+                    // A level edge's buffer stands beyond it: the water that left is gone.
+                    continue;
+                }
                 let below = &self.bed_under[i];
                 self.open.outfall.push(OutfallPoint {
                     x: self.x[i],
@@ -715,56 +759,117 @@ impl Simulation {
                     let gap = water_gap(o, &self.x, &self.y, &keep, spacing);
                     let o = &mut self.open.list[k];
                     o.pending_m3 += owed;
-                    let flush = last || q1 == 0.0;
-                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, flush, gap, last) {
+                    o.buffer_depth = row_depth;
+                    o.buffer_speed = speed;
+                    // When the hydrograph falls to zero, what is left goes in as one last,
+                    // thinner row.
+                    let e = if q1 == 0.0 {
+                        o.flush(row_depth, spacing, dim, gap)
+                    } else {
+                        o.emit_from_buffer(row_depth, speed, spacing, dim, gap)
+                    };
+                    if let Some(e) = e {
                         emissions.push(e);
                     }
                 }
                 Kind::Level { level } => {
                     let stage = series_at(&level, t1);
                     let gate_depth = (stage - o.bed_z).max(0.0);
-                    // The water just inside: mean depth and inward velocity.
-                    let (mut volume, mut depth_sum, mut un_sum) = (0.0, 0.0, 0.0);
+                    let along = if dim == 1 {
+                        1.0
+                    } else {
+                        o.width / o.row.len().max(1) as f64
+                    };
+                    // Per row slot, the water nearest the edge.
+                    let slot_f: Vec<f64> = o.row.iter().map(|p| o.project(p[0], p[1]).1).collect();
+                    let mut edge: Vec<Option<EdgeWater>> = vec![None; o.row.len()];
                     for (i, &kept) in keep.iter().enumerate() {
                         let (d, f) = o.project(self.x[i], self.y[i]);
-                        if kept && d <= 2.0 * spacing && OpenBoundary::alongside(f) {
-                            let v = self.mass[i] / self.density[i];
-                            volume += v;
-                            depth_sum += v * self.density[i] / dpd;
-                            un_sum += v * (self.vx[i] * o.inward[0] + self.vy[i] * o.inward[1]);
+                        if !(kept && d <= 2.0 * spacing && OpenBoundary::alongside(f)) {
+                            continue;
+                        }
+                        let slot = (0..slot_f.len()).min_by(|&a, &b| {
+                            (slot_f[a] - f).abs().total_cmp(&(slot_f[b] - f).abs())
+                        });
+                        let Some(slot) = slot else { continue };
+                        if edge[slot].is_none_or(|e| d < e.d) {
+                            let p = o.row[slot];
+                            let inner = [
+                                p[0] + 0.5 * spacing * o.inward[0],
+                                p[1] + 0.5 * spacing * o.inward[1],
+                            ];
+                            let gate_depth = (stage - self.bed.z(inner[0], inner[1])).max(0.0);
+                            if gate_depth <= 0.0 {
+                                continue;
+                            }
+                            edge[slot] = Some(EdgeWater {
+                                x: self.x[i],
+                                y: self.y[i],
+                                d,
+                                mass: self.mass[i],
+                                vx: self.vx[i],
+                                vy: self.vy[i],
+                                spacing: self.mass[i] / (self.density[i] * along),
+                                gate_depth,
+                                buffer_spacing: self.mass[i] / (dpd * gate_depth * along),
+                                density_per_depth: dpd,
+                            });
                         }
                     }
-                    let c_gate = (GRAVITY * gate_depth).sqrt();
-                    let inner_depth = if volume > 0.0 {
-                        depth_sum / volume
-                    } else {
-                        0.0
-                    };
-                    // With some hysteresis: each switch between the reservoir and the ghosts
-                    // jolts the water next to the edge.
                     let o = &mut self.open.list[k];
-                    if o.filling && gate_depth < (1.0 - LEVEL_HYSTERESIS) * inner_depth {
-                        o.filling = false;
-                    } else if !o.filling && gate_depth > (1.0 + LEVEL_HYSTERESIS) * inner_depth {
-                        o.filling = true;
-                    }
-                    if !o.filling || gate_depth <= inner_depth {
+                    if edge.iter().any(Option::is_some) {
+                        // The buffer continues the water nearest the edge, at the stage's
+                        // depth: where that water has moved a spacing in, the buffer's first
+                        // point has crossed the segment and becomes water.
+                        o.buffer_depth = 0.0;
+                        o.pending_m3 = 0.0;
+                        let mut seed = Seed::default();
+                        for e in edge.iter_mut().flatten() {
+                            let first = e.d - 0.5 * (e.spacing + e.buffer_spacing);
+                            if first >= 0.0 {
+                                let back = e.d - first;
+                                let (x, y) = (e.x - back * o.inward[0], e.y - back * o.inward[1]);
+                                seed.x.push(x);
+                                seed.y.push(y);
+                                seed.vx.push(e.vx);
+                                seed.vy.push(e.vy);
+                                seed.mass.push(e.mass);
+                                seed.density.push(dpd * e.gate_depth);
+                                o.inflow_m3 += e.mass / rho_w;
+                                *e = EdgeWater {
+                                    x,
+                                    y,
+                                    d: first,
+                                    spacing: e.buffer_spacing,
+                                    ..*e
+                                };
+                            }
+                        }
+                        o.edge_water = edge;
+                        if !seed.x.is_empty() {
+                            emissions.push(seed);
+                        }
                         continue;
                     }
-                    let (row_depth, speed) = if inner_depth < 1e-3 * gate_depth {
-                        (4.0 / 9.0 * gate_depth, 2.0 / 3.0 * c_gate)
-                    } else {
-                        let inner_speed = un_sum / volume;
-                        let u = inner_speed + 2.0 * (c_gate - (GRAVITY * inner_depth).sqrt());
-                        (gate_depth, u.min(c_gate))
-                    };
-                    if speed <= 0.0 {
+                    o.edge_water.clear();
+                    // Onto a dry bed: the dam-break state at a gate, d = 4/9 d_B at
+                    // u = 2/3 √(g d_B), emitted from a buffer as for an inflow.
+                    let (depth, speed) = (
+                        4.0 / 9.0 * gate_depth,
+                        2.0 / 3.0 * (GRAVITY * gate_depth).sqrt(),
+                    );
+                    o.buffer_depth = depth;
+                    o.buffer_speed = speed;
+                    o.buffer_at_stage = false;
+                    let row_volume = depth * spacing * o.width;
+                    if row_volume <= 0.0 {
+                        o.pending_m3 = 0.0;
                         continue;
                     }
+                    o.pending_m3 += row_volume * speed * dt / spacing;
                     let gap = water_gap(o, &self.x, &self.y, &keep, spacing);
                     let o = &mut self.open.list[k];
-                    o.pending_m3 += row_depth * speed * o.width * (t1 - t0);
-                    if let Some(e) = o.emit(row_depth, speed, spacing, dim, last, gap, last) {
+                    if let Some(e) = o.emit_from_buffer(depth, speed, spacing, dim, gap) {
                         emissions.push(e);
                     }
                 }
@@ -818,54 +923,64 @@ impl OpenBoundary {
         (d, f)
     }
 
-    /// The rows that what is owed pays for: each of depth `row_depth`, moving inward at
-    /// `speed`. With `flush`, what is left after whole rows goes in as one thinner row.
-    ///
-    /// `gap` is how far from the segment the nearest water inside is: rows go only where they
-    /// keep half a spacing from it (the oldest furthest in), so a row is never dropped onto
-    /// water that has not moved away yet; what cannot go in now stays owed. On the run's last
-    /// step (`gap` ignored, `last`) what is still owed goes in regardless: nothing moves after it.
-    #[allow(clippy::too_many_arguments)]
-    fn emit(
+    /// The buffer's rows that have reached the segment: whole rows owed, on the buffer's
+    /// lattice (the newest what is left of a row past the segment, as a fraction of a spacing),
+    /// as long as the oldest stays half a spacing short of the water inside.
+    fn emit_from_buffer(
         &mut self,
         row_depth: f64,
         speed: f64,
         spacing: f64,
         dim: u8,
-        flush: bool,
         gap: f64,
-        last: bool,
     ) -> Option<Seed> {
-        if self.row.is_empty() || self.pending_m3 <= 0.0 {
+        let row_volume = row_depth * spacing * self.width;
+        if self.row.is_empty() || row_volume <= 0.0 || self.pending_m3 < row_volume {
             return None;
         }
-        let gap = if last { f64::INFINITY } else { gap };
-        // The newest row half a spacing in, or halfway to the water where that is nearer (but
-        // not nearer the edge than a fifth of a spacing); older rows of this step a spacing
-        // further in each, as long as they stay half a spacing short of the water.
+        let phase = self.pending_m3 / row_volume;
+        let whole = (phase.floor() as usize).min(MAX_ROWS_PER_STEP);
+        let newest = (phase - whole as f64).min(1.0) * spacing;
+        let room = if gap.is_finite() {
+            let free = gap - 0.5 * spacing - newest;
+            if free < 0.0 {
+                return None;
+            }
+            (free / spacing).floor() as usize + 1
+        } else {
+            whole
+        };
+        let rows = whole.min(room);
+        self.pending_m3 -= rows as f64 * row_volume;
+        Some(self.rows_seed(&vec![row_volume; rows], newest, speed, spacing, dim))
+    }
+
+    /// What is owed, less than a row, as one thinner row at rest half a spacing in (or halfway
+    /// to the water inside where that is nearer, but not nearer the edge than a fifth of a
+    /// spacing).
+    fn flush(&mut self, row_depth: f64, spacing: f64, dim: u8, gap: f64) -> Option<Seed> {
+        let whole = self.emit_from_buffer(row_depth, 0.0, spacing, dim, gap);
+        if whole.is_some() || self.row.is_empty() || self.pending_m3 <= 0.0 {
+            return whole;
+        }
         let newest = (0.5 * spacing).min(0.5 * gap);
         if newest < 0.2 * spacing {
             return None;
         }
-        let room = if gap.is_finite() {
-            let more = ((gap - 0.5 * spacing - newest) / spacing).floor().max(0.0) as usize;
-            (1 + more).min(MAX_ROWS_PER_STEP)
-        } else {
-            MAX_ROWS_PER_STEP
-        };
-        let row_volume = row_depth * spacing * self.width;
-        let mut volumes = Vec::new();
-        while row_volume > 0.0 && self.pending_m3 >= row_volume && volumes.len() < room {
-            volumes.push(row_volume);
-            self.pending_m3 -= row_volume;
-        }
-        if flush && self.pending_m3 > 0.0 && (volumes.len() < room || last) {
-            volumes.push(self.pending_m3);
-            self.pending_m3 = 0.0;
-        }
-        if volumes.is_empty() {
-            return None;
-        }
+        let volume = std::mem::take(&mut self.pending_m3);
+        Some(self.rows_seed(&[volume], newest, 0.0, spacing, dim))
+    }
+
+    /// Rows of the given volumes, the newest `newest` inside the segment, older ones a spacing
+    /// further in each, moving inward at `speed`; booked as inflow.
+    fn rows_seed(
+        &mut self,
+        volumes: &[f64],
+        newest: f64,
+        speed: f64,
+        spacing: f64,
+        dim: u8,
+    ) -> Seed {
         let k = self.row.len();
         let along = if dim == 1 { 1.0 } else { self.width / k as f64 };
         let rows = volumes.len();
@@ -897,7 +1012,7 @@ impl OpenBoundary {
                 e.density.push(density);
             }
         }
-        Some(e)
+        e
     }
 }
 
@@ -932,28 +1047,39 @@ mod tests {
             bed_slope: 0.0,
             manning: 0.0,
             pending_m3: 7.3,
-            strip_spacing: 0.0,
-            filling: true,
+            buffer_depth: 0.0,
+            buffer_speed: 0.0,
+            buffer_at_stage: false,
+            edge_water: Vec::new(),
             inflow_m3: 0.0,
             outflow_m3: 0.0,
         };
-        // Rows of 0.1 m x 2 m x 10 m = 2 m³: three rows now, 1.3 m³ owed.
-        let e = o
-            .emit(0.1, 1.0, 2.0, 2, false, f64::INFINITY, false)
-            .unwrap();
+        // Rows of 0.1 m x 2 m x 10 m = 2 m³: three rows have crossed the segment, on the
+        // buffer's lattice: the newest 0.65 of a spacing in (1.3 m), the others 2 m further each;
+        // 1.3 m³ stays owed.
+        let e = o.emit_from_buffer(0.1, 1.0, 2.0, 2, f64::INFINITY).unwrap();
         assert_eq!(e.x.len(), 15);
+        let mut xs: Vec<f64> = e.x.clone();
+        xs.sort_by(f64::total_cmp);
+        xs.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        assert_eq!(xs.len(), 3);
+        for (x, expected) in xs.iter().zip([1.3, 3.3, 5.3]) {
+            assert!((x - expected).abs() < 1e-9, "{x}");
+        }
         assert!((o.pending_m3 - 1.3).abs() < 1e-12);
-        let e = o
-            .emit(0.1, 1.0, 2.0, 2, true, f64::INFINITY, false)
-            .unwrap();
+        // Water close to the segment: only the rows that keep half a spacing from it.
+        o.pending_m3 = 7.3;
+        let e = o.emit_from_buffer(0.1, 1.0, 2.0, 2, 4.0).unwrap();
+        assert_eq!(e.x.len(), 5);
+        o.pending_m3 = 1.3;
+        // The hydrograph has ended: what is left goes in as one thinner row.
+        let e = o.flush(0.1, 2.0, 2, f64::INFINITY).unwrap();
         assert_eq!(e.x.len(), 5);
         assert_eq!(o.pending_m3, 0.0);
-        assert!((o.inflow_m3 - 7.3).abs() < 1e-12);
         // Density of a full row: ρw d.
         let e = {
             o.pending_m3 = 2.0;
-            o.emit(0.1, 1.0, 2.0, 2, false, f64::INFINITY, false)
-                .unwrap()
+            o.emit_from_buffer(0.1, 1.0, 2.0, 2, f64::INFINITY).unwrap()
         };
         assert!((e.density[0] - 100.0).abs() < 1e-9);
     }

@@ -18,8 +18,6 @@ pub struct Mirror {
     pub v: [f64; 4],
 }
 
-const IDENTITY: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
-
 fn compose(a: &[f64; 4], b: &[f64; 4]) -> [f64; 4] {
     [
         a[0] * b[0] + a[1] * b[2],
@@ -43,22 +41,6 @@ impl Mirror {
             m,
             t: [2.0 * an * nx, 2.0 * an * ny],
             v: m,
-        }
-    }
-
-    /// The ghost map of an edge with rule `rule`, for ghosts reaching `reach` into the domain.
-    /// A wall mirrors. An open (inflow) edge translates the strip of water within `reach` of it
-    /// outward by `reach`: a mirror image would recede from its source as the water flows in,
-    /// and the summed density would see a wall; the translated copy moves with the flow, so
-    /// the edge continues the water as it is.
-    fn of_edge(normal: [f64; 2], point: [f64; 2], rule: EdgeRule, reach: f64) -> Mirror {
-        if rule == EdgeRule::Wall {
-            return Mirror::across(normal, point);
-        }
-        Mirror {
-            m: IDENTITY,
-            t: [-reach * normal[0], -reach * normal[1]],
-            v: IDENTITY,
         }
     }
 
@@ -391,15 +373,13 @@ impl Walls {
     /// The mirrors that make ghosts of a particle at (x, y) for kernels reaching `radius`.
     /// Returns how many were written to `out`.
     ///
-    /// `shift[b]` is how far open boundary b's strip is copied outward (at least `radius`: a
-    /// whole number of particle spacings, so the copy continues the water without a seam);
-    /// 0 for no ghosts at all.
+    /// Only walls make ghosts: the water beyond an open edge is its boundary's buffer or
+    /// outfall.
     pub fn ghosts(
         &self,
         x: f64,
         y: f64,
         radius: f64,
-        shift: &[f64],
         out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
     ) -> usize {
         match self {
@@ -412,24 +392,14 @@ impl Walls {
                 .into_iter()
                 .enumerate()
                 {
-                    let (rule, boundary) = ends[k];
-                    let reach = if rule == EdgeRule::Wall {
-                        radius
-                    } else {
-                        shift[boundary as usize]
-                    };
-                    if reach <= 0.0 {
-                        // No ghosts here (a level boundary filling from its reservoir).
-                        continue;
-                    }
-                    if d < reach {
-                        out[n] = Mirror::of_edge(normal, [at, 0.0], rule, reach);
+                    if ends[k].0 == EdgeRule::Wall && d < radius {
+                        out[n] = Mirror::across(normal, [at, 0.0]);
                         n += 1;
                     }
                 }
                 n
             }
-            Walls::Plan(w) => w.ghosts(x, y, radius, shift, out),
+            Walls::Plan(w) => w.ghosts(x, y, radius, out),
         }
     }
 
@@ -505,11 +475,10 @@ impl PlanWalls {
         x: f64,
         y: f64,
         radius: f64,
-        shift: &[f64],
         out: &mut [Mirror; MAX_GHOSTS_PER_PARTICLE],
     ) -> usize {
-        // Far from every wall and open edge (most particles): no ghost, no segment lookup.
-        let search = shift.iter().fold(radius, |a, &b| a.max(b));
+        // Far from every wall (most particles): no ghost, no segment lookup.
+        let search = radius;
         let bx = (((x - self.origin[0]) / self.bin_size).max(0.0) as usize).min(self.nx - 1);
         let by = (((y - self.origin[1]) / self.bin_size).max(0.0) as usize).min(self.ny - 1);
         let clear = self.clearance[by * self.nx + bx];
@@ -518,19 +487,16 @@ impl PlanWalls {
         }
         let mut walls = [0usize; 4];
         let mut n_walls = 0;
-        let reach_of = |s: &Segment| {
-            if s.rule == EdgeRule::Wall {
-                radius
-            } else {
-                shift[s.boundary as usize]
-            }
-        };
         self.for_each_segment_near(x - search, y - search, x + search, y + search, |k| {
             let s = &self.segments[k];
             let (d, f) = s.project(x, y);
             let tol = 1e-9 / s.length().max(1e-300);
-            let reach = reach_of(s);
-            if d >= 0.0 && d < reach && (-tol..=1.0 + tol).contains(&f) && n_walls < walls.len() {
+            if s.rule == EdgeRule::Wall
+                && d >= 0.0
+                && d < radius
+                && (-tol..=1.0 + tol).contains(&f)
+                && n_walls < walls.len()
+            {
                 // Collinear pieces of one wall (never merged across a corner) give one ghost.
                 let dup = walls[..n_walls].iter().any(|&o| {
                     let so: &Segment = &self.segments[o];
@@ -545,7 +511,7 @@ impl PlanWalls {
         let mut n = 0;
         for &k in &walls[..n_walls] {
             let s = &self.segments[k];
-            out[n] = Mirror::of_edge(s.normal, s.a, s.rule, reach_of(s));
+            out[n] = Mirror::across(s.normal, s.a);
             n += 1;
         }
         // Corners: the ghost of the ghost for every pair of walls that are not parallel.
@@ -834,7 +800,7 @@ mod tests {
     #[test]
     fn corner_particle_gets_three_ghosts() {
         let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
-        let n = rect().ghosts(0.3, 0.4, 1.0, &[], &mut out);
+        let n = rect().ghosts(0.3, 0.4, 1.0, &mut out);
         assert_eq!(n, 3);
         let mut pts: Vec<(f64, f64)> = out[..n].iter().map(|m| m.point(0.3, 0.4)).collect();
         pts.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -844,7 +810,7 @@ mod tests {
             close(pts[0], (-0.3, -0.4)) && close(pts[1], (-0.3, 0.4)) && close(pts[2], (0.3, -0.4)),
             "{pts:?}"
         );
-        assert_eq!(rect().ghosts(5.0, 2.5, 1.0, &[], &mut out), 0);
+        assert_eq!(rect().ghosts(5.0, 2.5, 1.0, &mut out), 0);
     }
 
     #[test]
@@ -912,14 +878,11 @@ mod tests {
         // Back through the inflow: reflected.
         let m = w.constrain(0.1, 2.0, -0.2, 2.0, -3.0, 0.0);
         assert!(m.exit.is_none() && m.x > 0.0 && m.vx > 0.0);
-        // Ghosts: across the free edge the velocity continues; across a wall it reverses.
+        // Ghosts: none across the free edge (its outfall stands there); across a wall the
+        // normal velocity reverses.
         let mut out = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
-        let n = w.ghosts(9.8, 2.0, 1.0, &[1.0, 1.0], &mut out);
-        assert_eq!(n, 1);
-        assert_eq!(out[0].vector(1.0, 0.5), (1.0, 0.5));
-        // The strip within the reach is copied outward by the reach.
-        assert_eq!(out[0].point(9.8, 2.0), (10.8, 2.0));
-        let n = w.ghosts(9.8, 4.5, 1.0, &[1.0, 1.0], &mut out);
+        assert_eq!(w.ghosts(9.8, 2.0, 1.0, &mut out), 0);
+        let n = w.ghosts(9.8, 4.5, 1.0, &mut out);
         assert_eq!(n, 3);
         assert_eq!(out[0].vector(1.0, 0.5).0, -1.0);
     }
@@ -950,7 +913,7 @@ mod tests {
         for k in 0..400 {
             let (x, y) = (0.025 * k as f64, 0.0125 * k as f64);
             for radius in [0.3, 1.0, 2.2] {
-                let n = w.ghosts(x, y, radius, &[], &mut out);
+                let n = w.ghosts(x, y, radius, &mut out);
                 let near = p
                     .segments
                     .iter()
