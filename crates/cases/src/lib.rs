@@ -2,10 +2,12 @@
 //! semi-analytical gradually-varied-flow profiles with normal and critical depths
 //! ([`hydraulics`]), the paper's error metrics and the readers that turn a run into stations
 //! ([`metrics`]), the flood-wave hydrographs and rating curves ([`waves`]), the Environment
-//! Agency tests' data ([`ea`]) and the paper's own figures ([`paper`]).
+//! Agency tests' data ([`ea`]), the paper's own figures ([`paper`]) and the exact steady flows
+//! over Goutal & Maurel's bump, with and without a hydraulic jump ([`bump`]).
 //!
 //! Pure computation; used by the tests in `tests/` and by `floodsph report`.
 
+pub mod bump;
 pub mod ea;
 pub mod hydraulics;
 pub mod metrics;
