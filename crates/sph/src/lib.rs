@@ -279,6 +279,23 @@ impl Simulation {
         Ok(())
     }
 
+    /// One step towards `t_s` at the stable time step (shortened to land on `t_s` exactly, as
+    /// [`Simulation::advance_to`] does), for callers that watch every step: returns the step
+    /// taken (s), 0 once at `t_s`. Only a non-finite or non-positive step is refused here; the
+    /// caller judges a collapse against its own reference.
+    pub fn advance_one_step(
+        &mut self,
+        t_s: f64,
+        pool: &rayon::ThreadPool,
+    ) -> Result<f64, SolverError> {
+        if self.t >= t_s {
+            return Ok(0.0);
+        }
+        let t0 = self.t;
+        self.step_towards(t_s, f64::INFINITY, pool)?;
+        Ok(self.t - t0)
+    }
+
     /// One step at the stable time step, shortened to land exactly on `target` without leaving
     /// a sliver of a step before it. A step below 1e-9 of `reference_dt` is a collapse.
     fn step_towards(
@@ -382,6 +399,12 @@ impl Simulation {
     /// Bed elevation at a point.
     pub fn bed_z(&self, x: f64, y: f64) -> f64 {
         self.bed.z(x, y)
+    }
+
+    /// Bed slope (∂b/∂x, ∂b/∂y) at a point, from the same interpolant the forces use.
+    pub fn bed_slope(&self, x: f64, y: f64) -> (f64, f64) {
+        let b = self.bed.sample(x, y);
+        (b.dz_dx, b.dz_dy)
     }
 }
 

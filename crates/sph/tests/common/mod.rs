@@ -1,6 +1,8 @@
 //! Helpers shared by the solver's physics tests.
 #![allow(dead_code)]
 
+pub mod invariants;
+
 use floodsph_scenario::{prepare, FileAccess, Prepared};
 use floodsph_sph::Simulation;
 
