@@ -379,6 +379,19 @@ impl OpenBoundaries {
             let (depth, speed) = match &o.kind {
                 Kind::Inflow { discharge, .. } => {
                     let q = series_at(discharge, t);
+                    // Dry now but rising later: size the step for the first discharge ahead.
+                    // Otherwise, with no water yet, nothing limits the step and the whole rise
+                    // is stepped over (emitted at once at the step's end, at absurd speeds).
+                    let q = if q > 0.0 {
+                        q
+                    } else {
+                        discharge
+                            .iter()
+                            .filter(|p| p[0] > t)
+                            .map(|p| p[1])
+                            .find(|&q| q > 0.0)
+                            .unwrap_or(0.0)
+                    };
                     if q <= 0.0 {
                         continue;
                     }
