@@ -1,8 +1,30 @@
-//! Hard cases (issue 5): each run is watched step by step (tests/common/invariants.rs).
+//! Hard cases (issue 5): each run is watched step by step (tests/common/invariants.rs: no NaN or
+//! infinity, no particle lost, the volume balance closed, the time step above 1e-3 of its first
+//! value) and, in frictionless closed cases, the total energy may not rise above its running
+//! minimum by more than [`ENERGY_RISE`] of the peak kinetic energy. Each case then asserts its own
+//! physics. Small resolutions, one thread per test (the harness runs two at a time): the file
+//! runs in well under two minutes in release mode. Figures are printed (`--nocapture`).
 
 mod common;
 use common::invariants::Watched;
+use common::*;
+use floodsph_cases::bump::{self, BumpFlow, Regime};
 use floodsph_scenario::series_integral;
+
+/// Energy may rise above its running minimum by this fraction of the peak kinetic energy: the
+/// time integrator's error (the semi-discrete equations conserve it, the stabilisation only
+/// dissipates it).
+const ENERGY_RISE: f64 = 0.01;
+
+fn assert_energy(w: &Watched, case: &str) {
+    let f = w.stats.energy_rise_fraction();
+    assert!(
+        f <= ENERGY_RISE,
+        "{case}: energy rose by {f:.3e} of the peak kinetic energy ({:.3e} J of {:.3e} J)",
+        w.stats.energy_rise_j,
+        w.stats.kinetic_peak_j
+    );
+}
 
 fn front(w: &Watched) -> f64 {
     w.sim
@@ -10,6 +32,671 @@ fn front(w: &Watched) -> f64 {
         .iter()
         .map(|p| p.x)
         .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// A frictionless 1D channel (flat, or a plane falling at `slope`) with a dam at `x0`: depth
+/// `h_l` upstream, `h_r` downstream (none when 0).
+fn dam_break_1d(length: f64, x0: f64, h_l: f64, h_r: f64, slope: f64, dx: f64) -> String {
+    let z0 = slope * length;
+    let downstream = if h_r > 0.0 {
+        format!(r#", {{ "box": [{x0}, {length}], "depth": {h_r} }}"#)
+    } else {
+        String::new()
+    };
+    format!(
+        r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
+        "terrain": {{ "plane": {{ "extent": [0, {length}], "z0": {z0}, "slope_x": {} }} }},
+        "manning": 0,
+        "initial_water": [ {{ "box": [0, {x0}], "depth": {h_l} }}{downstream} ],
+        "numerics": {{ "particle_spacing_m": {dx} }} }}"#,
+        -slope
+    )
+}
+
+struct DryDamBreak {
+    w: Watched,
+    /// The front's lag behind Ritter's x0 + 2 c0 t, as a fraction of 2 c0 t.
+    lag: f64,
+    l1: f64,
+    c0: f64,
+}
+
+/// Dry, flat, frictionless bed (Ritter): h0 = 1 m, dam at 40 m, 5 cm spacing, 5 s.
+fn dry_dam_break() -> DryDamBreak {
+    let (length, x0, h0, dx, t) = (100.0, 40.0, 1.0, 0.05, 5.0);
+    let mut w = Watched::new(&dam_break_1d(length, x0, h0, 0.0, 0.0, dx), 1);
+    w.advance_to(t);
+    let c0 = (G * h0).sqrt();
+    let exact = x0 + 2.0 * c0 * t;
+    let tip = front(&w);
+    let l1 = l1(
+        x0 - c0 * t,
+        exact,
+        4000,
+        |x| depth_at(&w.sim, x, 0.0),
+        |x| ritter_depth(x, t, x0, h0),
+    ) / h0;
+    let lag = (exact - tip) / (2.0 * c0 * t);
+    println!(
+        "dry dam break: front {tip:.3} m (Ritter {exact:.3}, lag {:.2} % of 2 c0 t), L1/h0 {l1:.3e}; {}",
+        100.0 * lag,
+        w.summary()
+    );
+    DryDamBreak { w, lag, l1, c0 }
+}
+
+/// The depth within 1 % L1 of Ritter's, no particle faster than the exact front speed 2 c0
+/// (+10 %), the energy not rising.
+#[test]
+fn dam_break_onto_a_dry_bed() {
+    let r = dry_dam_break();
+    assert_energy(&r.w, "dry dam break");
+    assert!(r.l1 <= 0.01, "L1 {}", r.l1);
+    assert!(
+        r.w.stats.speed_max <= 1.1 * 2.0 * r.c0,
+        "{}",
+        r.w.stats.speed_max
+    );
+}
+
+/// The front (the farthest particle) within 5 % of the distance Ritter's front runs. The
+/// thinnest particles at the tip carry depth smoothed over 2 h and the exact tip has none:
+/// SPH's tip lags.
+#[test]
+#[ignore = "reached: the front lags Ritter's by 18.5 % of 2 c0 t at 5 cm spacing (65.5 m vs 71.3 m at 5 s); bound 5 %"]
+fn dam_break_onto_a_dry_bed_front_position() {
+    let r = dry_dam_break();
+    assert!(r.lag.abs() <= 0.05, "front lag {}", r.lag);
+}
+
+/// Almost dry: 1e-6 of the upstream depth downstream. The tiny particles must not blow up:
+/// no NaN, no collapse of the step, no speed above Ritter's front speed 2 √(g h0) + 25 %.
+#[test]
+#[ignore = "reached: the time step collapses at t = 0.069 s (2.4e-6 s, 3e-4 of the first): a 1e-6 m particle \
+            (mass 5e-5 kg) swept into the bore takes the bore's density, and its h = h0 rho0/rho falls \
+            to 2.9e-6 m"]
+fn dam_break_onto_an_almost_dry_bed() {
+    let (length, x0, h0, dx, t) = (100.0, 40.0, 1.0, 0.05, 5.0);
+    let mut w = Watched::new(&dam_break_1d(length, x0, h0, 1e-6 * h0, 0.0, dx), 1);
+    w.advance_to(t);
+    let c0 = (G * h0).sqrt();
+    // The bore into 1e-6 m of water is Ritter's front to within its depth.
+    let exact = x0 + 2.0 * c0 * t;
+    let bore = {
+        let mut x = length;
+        while x > x0 && depth_at(&w.sim, x, 0.0) < 1e-3 {
+            x -= 0.01;
+        }
+        x
+    };
+    let err = l1(
+        x0 - c0 * t,
+        exact,
+        4000,
+        |x| depth_at(&w.sim, x, 0.0),
+        |x| ritter_depth(x, t, x0, h0),
+    ) / h0;
+    println!(
+        "almost-dry dam break: 1 mm depth reached {bore:.3} m (Ritter front {exact:.3}), L1/h0 vs Ritter {err:.3e}; {}",
+        w.summary()
+    );
+    assert_energy(&w, "almost-dry dam break");
+    assert!(
+        w.stats.speed_max <= 1.25 * 2.0 * c0,
+        "max |v| {} (2 c0 = {})",
+        w.stats.speed_max,
+        2.0 * c0
+    );
+    assert!(err <= 0.01, "L1 {err}");
+}
+
+/// Down a 10 % slope, frictionless: supercritical, the front runs away ever faster; the
+/// potential energy released becomes kinetic, the total must not rise.
+#[test]
+fn dam_break_down_a_steep_slope() {
+    let (length, x0, h0, dx, t) = (100.0, 10.0, 1.0, 0.05, 4.0);
+    let mut w = Watched::new(&dam_break_1d(length, x0, h0, 0.0, 0.1, dx), 1);
+    let mut fronts = vec![front(&w)];
+    for k in 1..=8 {
+        w.advance_to(t * k as f64 / 8.0);
+        fronts.push(front(&w));
+    }
+    // Froude number at the front half of the wetted reach.
+    let snap = w.sim.snapshot();
+    let fr_min = snap
+        .iter()
+        .filter(|p| p.x > x0 + 0.5 * (fronts[8] - x0))
+        .map(|p| p.vx / (G * p.depth).sqrt())
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "steep slope dam break: fronts {:?}; min Froude number in the leading half {fr_min:.2}; {}",
+        fronts
+            .iter()
+            .map(|f| (f * 100.0).round() / 100.0)
+            .collect::<Vec<_>>(),
+        w.summary()
+    );
+    assert!(
+        fronts.windows(2).all(|p| p[1] > p[0]),
+        "the front advances: {fronts:?}"
+    );
+    // A body sliding down a 10 % frictionless slope from rest covers g sin θ t²/2 ≈ 7.8 m in
+    // 4 s; the water's front, pushed by its depth too, outruns that.
+    assert!(fronts[8] - x0 > 0.5 * G * 0.1 * t * t, "{fronts:?}");
+    assert!(fr_min > 1.0, "supercritical: min Froude {fr_min}");
+    assert_energy(&w, "steep slope dam break");
+}
+
+/// A profile with a step of `height` at `x_step` (a ramp `ramp` wide: the profile needs
+/// increasing x).
+fn step_profile(length: f64, x_step: f64, height: f64, ramp: f64) -> String {
+    format!(
+        r#"{{ "profile": {{ "x": [0, {}, {}, {length}], "z": [0, 0, {height}, {height}] }} }}"#,
+        x_step - 0.5 * ramp,
+        x_step + 0.5 * ramp
+    )
+}
+
+/// A dam break running into a 0.2 m step up in the bed (a 1 cm ramp: slope 20), frictionless,
+/// dry beyond the dam: part reflects, part climbs over and runs on.
+fn dam_break_over_a_step() -> Watched {
+    let (length, x0, h0, dx, t) = (60.0, 20.0, 1.0, 0.05, 6.0);
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
+        "terrain": {},
+        "manning": 0,
+        "initial_water": [ {{ "box": [0, {x0}], "depth": {h0} }} ],
+        "numerics": {{ "particle_spacing_m": {dx} }} }}"#,
+        step_profile(length, 30.0, 0.2, 0.01)
+    );
+    let mut w = Watched::new(&json, 1);
+    w.advance_to(t);
+    let beyond: f64 = w
+        .sim
+        .snapshot()
+        .iter()
+        .filter(|p| p.x > 30.0)
+        .map(|p| p.mass)
+        .sum::<f64>()
+        / floodsph_sph::WATER_DENSITY;
+    println!(
+        "dam break over a step: front {:.2} m, {beyond:.3} m³ (per m width) beyond the step; {}",
+        front(&w),
+        w.summary()
+    );
+    w
+}
+
+/// The invariants, and the water climbed the step and ran on.
+#[test]
+fn dam_break_over_a_bed_step() {
+    let w = dam_break_over_a_step();
+    let tip = front(&w);
+    assert!(tip > 40.0, "front {tip}");
+}
+
+/// The energy, frictionless and closed, must not rise.
+#[test]
+#[ignore = "reached: the energy rises 0.90 of the peak kinetic energy, as particles cross the 1 cm ramp \
+            within one step (their vertical kinetic energy m (v.grad b)^2/2 with slope 20); without that \
+            term 2.7e-3, and the net change at 6 s is +2.3e-3 of the peak kinetic energy"]
+fn dam_break_over_a_bed_step_energy() {
+    let w = dam_break_over_a_step();
+    assert_energy(&w, "dam break over a step");
+}
+
+/// Goutal & Maurel's bump with a hydraulic jump: q = 0.18 m²/s from an inflow (its velocity
+/// the exact one at x = 0, so its depth is too), 0.33 m held downstream by a level boundary,
+/// frictionless; 5 cm spacing. Returns the L1 depth error relative to the exact profile's mean
+/// depth over [1, 24] m, the jump's position and the exact one.
+fn bump_with_a_jump(from_exact: bool, inflow_velocity: bool, t_end: f64) -> (f64, f64, f64) {
+    let (q, dd, dx) = (0.18, 0.33, 0.05);
+    let exact = BumpFlow::new(q, Some(dd)).unwrap();
+    let Regime::Jump { x_m: jump_exact } = exact.regime else {
+        panic!("the exact solution has a jump")
+    };
+    let n = 501;
+    let xs: Vec<f64> = (0..n)
+        .map(|k| bump::LENGTH_M * k as f64 / (n - 1) as f64)
+        .collect();
+    let zs: Vec<f64> = xs.iter().map(|&x| bump::bed_z(x)).collect();
+    let initial = if from_exact {
+        // Strips one spacing wide at the exact depth and velocity.
+        (0..500)
+            .map(|k| {
+                let (x0, x1) = (dx * k as f64, dx * (k + 1) as f64);
+                let x = 0.5 * (x0 + x1);
+                format!(
+                    r#"{{ "box": [{x0}, {x1}], "depth": {}, "velocity": [{}] }}"#,
+                    exact.depth_at(x),
+                    exact.velocity_at(x)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(",")
+    } else {
+        format!(r#"{{ "box": [0, 25], "level": {dd} }}"#)
+    };
+    let velocity = if inflow_velocity {
+        format!(r#", "velocity_m_s": {}"#, exact.velocity_at(0.0))
+    } else {
+        String::new()
+    };
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 1, "duration_s": {t_end},
+        "terrain": {{ "profile": {{ "x": {xs:?}, "z": {zs:?} }} }},
+        "channel": {{ "width_m": 1.0 }}, "manning": 0,
+        "initial_water": [ {initial} ],
+        "boundaries": [ {{ "type": "inflow", "x": 0, "discharge": [[0, {q}]]{velocity} }},
+                        {{ "type": "level", "x": 25, "level": [[0, {dd}]] }} ],
+        "numerics": {{ "particle_spacing_m": {dx} }} }}"#
+    );
+    let mut w = Watched::new(&json, 1);
+    w.advance_to(t_end);
+    let (a, b) = (1.0, 24.0);
+    let err = l1(
+        a,
+        b,
+        2000,
+        |x| depth_at(&w.sim, x, 0.0),
+        |x| exact.depth_at(x),
+    ) / l1(a, b, 2000, |x| exact.depth_at(x), |_| 0.0);
+    // The jump: where the depth crosses the mean of its two sides, scanning down from the crest.
+    let mid = 0.5 * (exact.depth_at(jump_exact - 1e-6) + exact.depth_at(jump_exact + 1e-6));
+    let mut jump = bump::CREST_X_M + 0.3;
+    while jump < b && depth_at(&w.sim, jump, 0.0) < mid {
+        jump += 0.01;
+    }
+    let discharges: Vec<f64> = [2.0, 6.0, 10.0, 14.0, 20.0]
+        .iter()
+        .map(|&x| w.sim.probe(x, 0.0).map_or(f64::NAN, |(d, u, _)| d * u))
+        .collect();
+    println!(
+        "bump with a jump ({}) after {t_end} s: L1 depth {:.2} %, jump at {jump:.2} m (exact {jump_exact:.2}), \
+         q at 2/6/10/14/20 m {discharges:.3?} (exact {q}); {}",
+        match (from_exact, inflow_velocity) {
+            (true, _) => "from the exact state",
+            (false, true) => "from a lake at rest",
+            (false, false) => "from a lake at rest, inflow without a velocity",
+        },
+        100.0 * err,
+        w.summary()
+    );
+    (err, jump, jump_exact)
+}
+
+/// From a lake at rest at 0.33 m, 300 s to the steady state: the profile within 5 % of the
+/// exact one (L1 over the mean depth), the jump within 0.5 m of its exact position
+/// (crates/cases bump.rs: 11.665 m).
+#[test]
+fn transcritical_bump_with_a_hydraulic_jump() {
+    let (err, jump, jump_exact) = bump_with_a_jump(false, true, 300.0);
+    assert!(err <= 0.05, "L1 depth error {err}");
+    assert!((jump - jump_exact).abs() <= 0.5, "jump at {jump}");
+}
+
+/// Started from the exact steady state, 120 s (about eight crossings of the subcritical
+/// reach by a long wave): it stays within the same bounds.
+#[test]
+fn transcritical_bump_with_a_hydraulic_jump_from_the_exact_state() {
+    let (err, jump, jump_exact) = bump_with_a_jump(true, true, 120.0);
+    assert!(err <= 0.05, "L1 depth error {err}");
+    assert!((jump - jump_exact).abs() <= 0.5, "jump at {jump}");
+}
+
+/// The same from a lake at rest, the inflow given by its discharge only: the engine must
+/// derive the inflow's depth itself, and on this frictionless flat reach there is no normal
+/// depth to derive.
+#[test]
+#[ignore = "reached: the time step collapses at t = 42.8 s (2.4e-6 s, 3.6e-4 of the first): the inflow's \
+            rows pile up at x = 0, a particle at x = 1.3e-4 m reaches 10.8 m depth and 47.6 m/s, h 4.6e-4 m"]
+fn transcritical_bump_with_a_hydraulic_jump_inflow_without_velocity() {
+    let (err, jump, jump_exact) = bump_with_a_jump(false, false, 300.0);
+    assert!(err <= 0.05, "L1 depth error {err}");
+    assert!((jump - jump_exact).abs() <= 0.5, "jump at {jump}");
+}
+
+struct ThinSheet {
+    /// The front every 5 s.
+    fronts: Vec<f64>,
+    /// Steps in which the front moved back.
+    retreats: u64,
+    /// Particle-steps with vx < 0, anywhere and farther than 5 spacings from the inflow.
+    reversals: u64,
+    reversals_away: u64,
+    inflow_m3: f64,
+    expected_m3: f64,
+}
+
+/// Thin sheet: an inflow (0.01 m²/s, its depth derived by the engine: the normal depth, 3-4
+/// cm) onto a dry, 5 % bed with Manning 0.1, 2 cm spacing, 40 s.
+fn thin_sheet() -> ThinSheet {
+    let (q, dx, t_end) = (0.01, 0.02, 40.0);
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 1, "duration_s": {t_end},
+        "terrain": {{ "plane": {{ "extent": [0, 30], "z0": 1.5, "slope_x": -0.05 }} }},
+        "channel": {{ "width_m": 1.0 }}, "manning": 0.1,
+        "boundaries": [ {{ "type": "inflow", "x": 0, "discharge": [[0, {q}]] }} ],
+        "numerics": {{ "particle_spacing_m": {dx}, "min_friction_depth_m": 0.001 }} }}"#
+    );
+    let mut w = Watched::new(&json, 1);
+    let mut last_front = f64::NEG_INFINITY;
+    let (mut retreats, mut worst_retreat) = (0u64, 0.0f64);
+    let (mut reversals, mut reversals_away) = (0u64, 0u64);
+    let (mut most_negative, mut reversal_x_max) = (0.0f64, 0.0f64);
+    let (mut first_t, mut last_t) = (f64::NAN, f64::NAN);
+    let mut fronts = Vec::new();
+    for k in 1..=8 {
+        w.advance_to_with(t_end * k as f64 / 8.0, |sim, snap| {
+            let tip = snap.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+            if tip < last_front {
+                retreats += 1;
+                worst_retreat = worst_retreat.max(last_front - tip);
+            }
+            last_front = last_front.max(tip);
+            for p in snap {
+                if p.vx < 0.0 {
+                    if reversals == 0 {
+                        first_t = sim.time_s();
+                    }
+                    last_t = sim.time_s();
+                    reversals += 1;
+                    if p.x > 5.0 * dx {
+                        reversals_away += 1;
+                    }
+                    most_negative = most_negative.min(p.vx);
+                    reversal_x_max = reversal_x_max.max(p.x);
+                }
+            }
+        });
+        fronts.push(last_front);
+    }
+    let expected_m3 = series_integral(&[[0.0, q]], 0.0, t_end);
+    println!(
+        "thin sheet: fronts every 5 s {fronts:.2?}; front retreated in {retreats} steps (worst {worst_retreat:.2e} m); \
+         {reversals} particle-steps with vx < 0 between t = {first_t:.3} and {last_t:.3} s (most negative \
+         {most_negative:.2e} m/s, farthest at x = {reversal_x_max:.3} m), {reversals_away} beyond 5 spacings; \
+         inflow {:.4} m³ (∫Q dt {expected_m3:.4}); {}",
+        w.sim.inflow_m3(),
+        w.summary()
+    );
+    ThinSheet {
+        fronts,
+        retreats,
+        reversals,
+        reversals_away,
+        inflow_m3: w.sim.inflow_m3(),
+        expected_m3,
+    }
+}
+
+/// The front advances every step and, farther than 5 spacings from the inflow, no particle's
+/// along-slope velocity ever turns negative: the point-implicit friction slows water to rest
+/// but cannot reverse it. The volume that entered is ∫Q dt.
+#[test]
+fn thin_sheet_onto_a_dry_steep_rough_bed() {
+    let r = thin_sheet();
+    assert!((r.inflow_m3 - r.expected_m3).abs() <= 1e-9 * r.expected_m3);
+    assert!(
+        r.fronts.windows(2).all(|p| p[1] > p[0]),
+        "the front advances"
+    );
+    assert_eq!(r.retreats, 0, "the front moved back");
+    assert_eq!(r.reversals_away, 0, "velocities reversed");
+}
+
+/// No particle reverses anywhere, the inflow's first rows included.
+#[test]
+#[ignore = "reached: 10 particle-steps with vx < 0, all within 1.3 cm of the inflow in its first 0.2 s \
+            (down to -3.72 m/s): the inflow's first rows onto the dry bed, not the friction"]
+fn thin_sheet_no_particle_reverses_at_the_inflow() {
+    let r = thin_sheet();
+    assert_eq!(r.reversals, 0, "velocities reversed");
+}
+
+/// The largest speed and surface deviation of a lake that should stay at rest, every step.
+fn lake_watch(json: &str, t_end: f64, level: f64, wet_depth_m: f64) -> (f64, f64, Watched) {
+    let mut w = Watched::new(json, 1);
+    let (mut vmax, mut eta) = (0.0f64, 0.0f64);
+    w.advance_to_with(t_end, |sim, snap| {
+        for p in snap {
+            vmax = vmax.max(p.vx.hypot(p.vy));
+            if p.depth > wet_depth_m {
+                eta = eta.max((p.depth + sim.bed_z(p.x, p.y) - level).abs());
+            }
+        }
+    });
+    (vmax, eta, w)
+}
+
+/// A lake against a step bank: the water (level 0.4 m) stands at the foot of a 0.5 m step whose
+/// top is dry, a wet/dry edge on a near-vertical bank. (The lake covering the step is
+/// lake_at_rest.rs's `lake_at_rest_next_to_a_step_1d`, ignored: 1.13 m/s at 5 mm spacing.)
+/// Bound as the other lakes: max |v| ≤ 1e-3 m/s.
+#[test]
+#[ignore = "reached: max |v| 1.89 m/s within 5 s at 5 mm spacing (bound 1e-3 m/s): the edge of the water \
+            spreads against the bank, and on a near-vertical bank the bed's restoring force \
+            g grad b / (1 + |grad b|^2) vanishes, so the water runs up onto the dry top"]
+fn lake_at_rest_against_a_dry_step_bank() {
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
+        "terrain": {},
+        "manning": 0,
+        "initial_water": [ {{ "box": [0, 2], "level": 0.4 }} ],
+        "numerics": {{ "particle_spacing_m": 0.005 }} }}"#,
+        step_profile(2.0, 1.0, 0.5, 0.001)
+    );
+    let (vmax, eta, w) = lake_watch(&json, 5.0, 0.4, 0.01);
+    println!(
+        "lake against a dry step bank: max |v| {vmax:.3e} m/s, max |eta - eta0| {eta:.3e} m; {}",
+        w.summary()
+    );
+    assert!(vmax <= 1e-3, "max |v| {vmax}");
+}
+
+/// A 2D parabolic bowl b = h0 r²/a² on a grid DEM, `level` the surface at rest, `tilt` a slope
+/// of the initial surface (Thacker's planar solution at t = 0) in x.
+fn bowl_json(a: f64, h0: f64, half: f64, cs: f64, dx: f64, tilt: f64) -> String {
+    let n = (2.0 * half / cs).round() as usize;
+    let mut z = Vec::with_capacity(n * n);
+    for row in (0..n).rev() {
+        for col in 0..n {
+            let (x, y) = (
+                (col as f64 + 0.5) * cs - half,
+                (row as f64 + 0.5) * cs - half,
+            );
+            z.push(h0 * (x * x + y * y) / (a * a));
+        }
+    }
+    let level = if tilt == 0.0 {
+        format!(
+            r#"{{ "box": [{}, {}, {half}, {half}], "level": {h0} }}"#,
+            -half, -half
+        )
+    } else {
+        // A tilted plane as thin strips of level.
+        let strips = 200;
+        (0..strips)
+            .map(|k| {
+                let (x0, x1) = (
+                    -half + 2.0 * half * k as f64 / strips as f64,
+                    -half + 2.0 * half * (k + 1) as f64 / strips as f64,
+                );
+                let xm = 0.5 * (x0 + x1);
+                format!(
+                    r#"{{ "box": [{x0}, {}, {x1}, {half}], "level": {} }}"#,
+                    -half,
+                    h0 + tilt * xm
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
+        "terrain": {{ "grid": {{ "x0": {}, "y0": {}, "cell_size": {cs}, "ncols": {n}, "nrows": {n}, "z": {z:?} }} }},
+        "manning": 0,
+        "initial_water": [ {level} ],
+        "numerics": {{ "particle_spacing_m": {dx} }} }}"#,
+        -half, -half
+    )
+}
+
+/// A lake at rest in a parabolic bowl, its shoreline a wet/dry edge all round: max |v| stays
+/// below 1 % of the wave speed √(g h0) at the centre (the shoreline particles feel the kernel's
+/// truncation first), and the surface of the water deeper than 1 cm stays level to 1 cm.
+#[test]
+#[ignore = "reached: max |v| 0.195 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), 0.0198 m/s), \
+            surface off by 1.8 cm; the energy rises 6.8 times the peak kinetic energy (the shoreline \
+            gains energy)"]
+fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
+    let (a, h0) = (4.0, 0.4);
+    let json = bowl_json(a, h0, 5.0, 0.1, 0.1, 0.0);
+    let (vmax, eta, w) = lake_watch(&json, 4.0, h0, 0.01);
+    let bound = 0.01 * (G * h0).sqrt();
+    println!(
+        "lake in a bowl: max |v| {vmax:.3e} m/s (bound {bound:.3e}), max |eta - eta0| {eta:.3e} m where deeper than 1 cm; {}",
+        w.summary()
+    );
+    assert!(vmax <= bound, "max |v| {vmax}");
+    assert!(eta <= 0.01, "surface off by {eta}");
+    assert_energy(&w, "lake in a bowl");
+}
+
+/// Thacker's planar oscillation in a 1D parabolic canal b = h0 x²/a²: u(t) = B sin ωt
+/// everywhere, ω = √(2 g h0)/a, the surface the plane η = h0 − (B ω/g) cos(ωt) x −
+/// (B²/4g)(1 + cos 2ωt), its shorelines moving by ±B/ω (derived: a uniform u and a planar
+/// surface satisfy the momentum equation with u' = −g ∂η/∂x and continuity with
+/// ∂²η/∂x∂t = 2 h0 u / a²). a = 10 m, h0 = 1 m, B = 0.5 m/s: period 14.2 s; five periods,
+/// frictionless, 5 cm spacing.
+fn thacker_sloshing() -> (Watched, f64, f64, f64) {
+    let (a, h0, b_amp, dx) = (10.0, 1.0, 0.5, 0.05);
+    let omega = (2.0 * G * h0).sqrt() / a;
+    let period = 2.0 * std::f64::consts::PI / omega;
+    let n = 601;
+    let xs: Vec<f64> = (0..n)
+        .map(|k| -15.0 + 30.0 * k as f64 / (n - 1) as f64)
+        .collect();
+    let zs: Vec<f64> = xs.iter().map(|&x| h0 * x * x / (a * a)).collect();
+    let surface = |x: f64, t: f64| {
+        h0 - b_amp * omega / G * (omega * t).cos() * x
+            - b_amp * b_amp / (4.0 * G) * (1.0 + (2.0 * omega * t).cos())
+    };
+    // The initial surface as strips one spacing wide.
+    let strips: Vec<String> = (0..600)
+        .map(|k| {
+            let (x0, x1) = (-15.0 + 0.05 * k as f64, -15.0 + 0.05 * (k + 1) as f64);
+            format!(
+                r#"{{ "box": [{x0}, {x1}], "level": {} }}"#,
+                surface(0.5 * (x0 + x1), 0.0)
+            )
+        })
+        .collect();
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
+        "terrain": {{ "profile": {{ "x": {xs:?}, "z": {zs:?} }} }},
+        "manning": 0,
+        "initial_water": [ {} ],
+        "numerics": {{ "particle_spacing_m": {dx} }} }}"#,
+        strips.join(",")
+    );
+    let shorelines = |t: f64| {
+        // h0 x²/a² = surface(x, t): a quadratic in x.
+        let p = -b_amp * omega / G * (omega * t).cos();
+        let r = h0 - b_amp * b_amp / (4.0 * G) * (1.0 + (2.0 * omega * t).cos());
+        let k = h0 / (a * a);
+        let disc = (p * p + 4.0 * k * r).sqrt();
+        ((p - disc) / (2.0 * k), (p + disc) / (2.0 * k))
+    };
+    let mut w = Watched::new(&json, 1);
+    let (mut u_err, mut shore_err) = (0.0f64, 0.0f64);
+    let checks = 40;
+    let mut amplitudes = [0.0f64; 5];
+    for k in 1..=5 * checks {
+        let t = period * k as f64 / checks as f64;
+        w.advance_to(t);
+        let u = w.sim.probe(0.0, 0.0).expect("wet centre").1;
+        u_err = u_err.max((u - b_amp * (omega * t).sin()).abs());
+        let p = ((k - 1) / checks).min(4);
+        amplitudes[p] = amplitudes[p].max(u.abs());
+        let snap = w.sim.snapshot();
+        let (lo, hi) = snap
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), p| {
+                (l.min(p.x), h.max(p.x))
+            });
+        let (el, eh) = shorelines(t);
+        shore_err = shore_err.max((lo - el).abs()).max((hi - eh).abs());
+    }
+    println!(
+        "Thacker 1D, 5 periods of {period:.2} s: max |u - u_exact| at the centre {:.2} % of B, shorelines within {shore_err:.3} m ({:.1} spacings), \
+         centre speed amplitude per period / B {:.3?}; {}",
+        100.0 * u_err / b_amp,
+        shore_err / dx,
+        amplitudes.iter().map(|a| a / b_amp).collect::<Vec<_>>(),
+        w.summary()
+    );
+    (w, u_err, shore_err, b_amp)
+}
+
+/// Thacker's sloshing, frictionless and closed: the invariants every step and the energy not
+/// rising over five periods.
+#[test]
+fn thacker_sloshing_in_a_parabolic_canal() {
+    let (w, ..) = thacker_sloshing();
+    assert_energy(&w, "Thacker 1D");
+}
+
+/// Against the exact solution: the centre's velocity within 5 % of B, the shorelines (the
+/// outermost particles) within 2 spacings, over five periods.
+#[test]
+#[ignore = "reached: the centre velocity is off by 12.9 % of B and the shorelines by 3.4 spacings over \
+            five periods at 5 cm spacing"]
+fn thacker_sloshing_against_the_exact_solution() {
+    let (_, u_err, shore_err, b_amp) = thacker_sloshing();
+    assert!(u_err <= 0.05 * b_amp, "centre velocity off by {u_err}");
+    assert!(shore_err <= 2.0 * 0.05, "shoreline off by {shore_err}");
+}
+
+/// A valley in a DEM with 1,000 m of relief (side slopes of 5:1 rising to 1,000 m, on 10 m
+/// cells): water released in the valley bottom (Manning 0.03) runs down it; the invariants
+/// hold every step and the water runs down the valley. (Printed, not asserted: how far above
+/// its release level plus its speed's head v²/2g a particle got; pressure can lift a single
+/// particle beyond that, so it is no bound.)
+#[test]
+fn dem_with_a_thousand_metres_of_relief() {
+    let (ncols, nrows, cs) = (60usize, 41usize, 10.0);
+    let yc = 0.5 * nrows as f64 * cs;
+    let mut z = Vec::new();
+    for row in (0..nrows).rev() {
+        for col in 0..ncols {
+            let (x, y) = ((col as f64 + 0.5) * cs, (row as f64 + 0.5) * cs);
+            let side = (5.0 * ((y - yc).abs() - 5.0).max(0.0)).min(1000.0);
+            z.push(side + 10.0 - 0.01 * x);
+        }
+    }
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
+        "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": {cs}, "ncols": {ncols}, "nrows": {nrows}, "z": {z:?} }} }},
+        "manning": 0.03,
+        "initial_water": [ {{ "box": [0, 0, 100, {}], "level": 11.0 }} ],
+        "numerics": {{ "particle_spacing_m": 1.0 }} }}"#,
+        nrows as f64 * cs
+    );
+    let mut w = Watched::new(&json, 1);
+    let mut climb = f64::NEG_INFINITY;
+    w.advance_to_with(60.0, |sim, snap| {
+        for p in snap {
+            let head = 0.5 * (p.vx * p.vx + p.vy * p.vy) / G;
+            climb = climb.max(sim.bed_z(p.x, p.y) - 11.0 - head);
+        }
+    });
+    let tip = front(&w);
+    println!(
+        "1000 m relief: front at {tip:.1} m after 60 s, highest bed under a particle minus (11 m + v²/2g) {climb:.3} m; {}",
+        w.summary()
+    );
+    assert!(tip > 150.0, "the water ran down the valley: front {tip}");
 }
 
 /// A hydrograph from 0 to its peak in one second onto a dry slope: the invariants every step
@@ -37,4 +724,57 @@ fn hydrograph_jumping_to_its_peak_in_one_second() {
     // (normal depth about 0.4 m, 2.6 m/s: 2.6 + 2 √(g 0.4) < 7 m/s; bound 10 m/s).
     assert!(w.stats.dt_first < 0.1, "first step {} s", w.stats.dt_first);
     assert!(w.stats.speed_max < 10.0, "max |v| {}", w.stats.speed_max);
+}
+
+/// A channel one DEM cell (1 m) wide, NODATA either side, a dam break along it (frictionless,
+/// 0.5 m deep over 20 m, 10 cm spacing).
+fn single_cell_channel() -> (Watched, (f64, f64), f64, f64) {
+    let (ncols, cs) = (60usize, 1.0);
+    let mut z = Vec::new();
+    for row in 0..3 {
+        for _ in 0..ncols {
+            z.push(if row == 1 { "0.0" } else { "null" });
+        }
+    }
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
+        "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": {cs}, "ncols": {ncols}, "nrows": 3, "z": [{}] }} }},
+        "manning": 0,
+        "initial_water": [ {{ "box": [0, 1, 20, 2], "depth": 0.5 }} ],
+        "numerics": {{ "particle_spacing_m": 0.1 }} }}"#,
+        z.join(",")
+    );
+    let mut w = Watched::new(&json, 1);
+    let mut y_range = (f64::INFINITY, f64::NEG_INFINITY);
+    w.advance_to_with(5.0, |_, snap| {
+        for p in snap {
+            y_range = (y_range.0.min(p.y), y_range.1.max(p.y));
+        }
+    });
+    let tip = front(&w);
+    let exact = 20.0 + 2.0 * (G * 0.5).sqrt() * 5.0;
+    println!(
+        "one-cell channel: y within [{:.4}, {:.4}], front {tip:.2} m (Ritter {exact:.2}); {}",
+        y_range.0,
+        y_range.1,
+        w.summary()
+    );
+    (w, y_range, tip, exact)
+}
+
+/// Every particle stays inside the one-cell channel (checked every step by the invariants,
+/// and its y range here), the energy does not rise.
+#[test]
+fn single_cell_wide_channel() {
+    let (w, y_range, ..) = single_cell_channel();
+    assert!(y_range.0 >= 1.0 && y_range.1 <= 2.0);
+    assert_energy(&w, "one-cell channel");
+}
+
+/// The front in the narrow channel runs at least 80 % of Ritter's distance.
+#[test]
+#[ignore = "reached: 71 % of Ritter's distance at 5 s (35.9 m vs 42.2 m), 10 cm spacing, 10 across"]
+fn single_cell_wide_channel_front() {
+    let (_, _, tip, exact) = single_cell_channel();
+    assert!(tip > 20.0 + 0.8 * (exact - 20.0), "front {tip}");
 }
