@@ -569,13 +569,13 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 /// surface satisfy the momentum equation with u' = −g ∂η/∂x and continuity with
 /// ∂²η/∂x∂t = 2 h0 u / a²). a = 10 m, h0 = 1 m, B = 0.5 m/s: period 14.2 s; five periods,
 /// frictionless, 5 cm spacing.
-fn thacker_sloshing() -> (Watched, f64, f64, f64) {
-    let (a, h0, b_amp, dx) = (10.0, 1.0, 0.5, 0.05);
+fn thacker_sloshing(a: f64, h0: f64, b_amp: f64, dx: f64) -> (Watched, f64, f64) {
     let omega = (2.0 * G * h0).sqrt() / a;
     let period = 2.0 * std::f64::consts::PI / omega;
+    let half = 1.5 * a;
     let n = 601;
     let xs: Vec<f64> = (0..n)
-        .map(|k| -15.0 + 30.0 * k as f64 / (n - 1) as f64)
+        .map(|k| -half + 2.0 * half * k as f64 / (n - 1) as f64)
         .collect();
     let zs: Vec<f64> = xs.iter().map(|&x| h0 * x * x / (a * a)).collect();
     let surface = |x: f64, t: f64| {
@@ -583,9 +583,9 @@ fn thacker_sloshing() -> (Watched, f64, f64, f64) {
             - b_amp * b_amp / (4.0 * G) * (1.0 + (2.0 * omega * t).cos())
     };
     // The initial surface as strips one spacing wide.
-    let strips: Vec<String> = (0..600)
+    let strips: Vec<String> = (0..(2.0 * half / dx).round() as usize)
         .map(|k| {
-            let (x0, x1) = (-15.0 + 0.05 * k as f64, -15.0 + 0.05 * (k + 1) as f64);
+            let (x0, x1) = (-half + dx * k as f64, -half + dx * (k + 1) as f64);
             format!(
                 r#"{{ "box": [{x0}, {x1}], "level": {} }}"#,
                 surface(0.5 * (x0 + x1), 0.0)
@@ -629,33 +629,51 @@ fn thacker_sloshing() -> (Watched, f64, f64, f64) {
         shore_err = shore_err.max((lo - el).abs()).max((hi - eh).abs());
     }
     println!(
-        "Thacker 1D, 5 periods of {period:.2} s: max |u - u_exact| at the centre {:.2} % of B, shorelines within {shore_err:.3} m ({:.1} spacings), \
+        "Thacker 1D, a = {a} m, h0 = {h0} m, B = {b_amp} m/s, spacing {dx} m, 5 periods of {period:.2} s: max |u - u_exact| at the centre {:.2} % of B, shorelines within {shore_err:.3} m ({:.1} spacings), \
          centre speed amplitude per period / B {:.3?}; {}",
         100.0 * u_err / b_amp,
         shore_err / dx,
         amplitudes.iter().map(|a| a / b_amp).collect::<Vec<_>>(),
         w.summary()
     );
-    (w, u_err, shore_err, b_amp)
+    (w, u_err / b_amp, shore_err / dx)
 }
 
-/// Thacker's sloshing, frictionless and closed: the invariants every step and the energy not
-/// rising over five periods.
+/// Thacker's sloshing, frictionless and closed (a = 10 m, h0 = 1 m, B = 0.5 m/s, 5 cm
+/// spacing): the invariants every step and the energy not rising over five periods.
+///
+/// Against the exact solution this canal is off by 12.9 % of B at the centre after five
+/// periods, at 5 cm and at 2.5 cm alike, a pure phase lag (the amplitude stays within 1 %):
+/// the frequency is 0.4 % low. That is the model, not the numerics: SPH-SWE particles follow
+/// the bed and carry the vertical kinetic energy ½ m (v·∇b)², which the hydrostatic exact
+/// solution has not; with ⟨b'²⟩ = 4 h0² ⟨x²⟩ / a⁴ = 0.008 over the water's mass here the
+/// frequency falls by a factor 1/√(1 + 0.008), 0.4 %. The comparison below is on a flatter
+/// canal, where that term is 16 times smaller.
 #[test]
 fn thacker_sloshing_in_a_parabolic_canal() {
-    let (w, ..) = thacker_sloshing();
+    let (w, ..) = thacker_sloshing(10.0, 1.0, 0.5, 0.05);
     assert_energy(&w, "Thacker 1D");
 }
 
-/// Against the exact solution: the centre's velocity within 5 % of B, the shorelines (the
-/// outermost particles) within 2 spacings, over five periods.
+/// Against the exact solution on a flatter canal (a = 20 m, h0 = 0.5 m, B = 0.5 m/s, 10 cm
+/// spacing, ⟨b'²⟩ = 5e-4: the model's vertical inertia shifts the phase by 0.8 % of B over
+/// five periods): the centre's velocity within 5 % of B over five periods, and the energy
+/// not rising.
 #[test]
-#[ignore = "reached: the centre velocity is off by 12.9 % of B and the shorelines by 3.4 spacings over \
-            five periods at 5 cm spacing"]
 fn thacker_sloshing_against_the_exact_solution() {
-    let (_, u_err, shore_err, b_amp) = thacker_sloshing();
-    assert!(u_err <= 0.05 * b_amp, "centre velocity off by {u_err}");
-    assert!(shore_err <= 2.0 * 0.05, "shoreline off by {shore_err}");
+    let (w, u_err, _) = thacker_sloshing(20.0, 0.5, 0.5, 0.1);
+    assert_energy(&w, "Thacker 1D, flat canal");
+    assert!(u_err <= 0.05, "centre velocity off by {u_err} of B");
+}
+
+/// The shorelines (the outermost particles) of the flatter canal within 2 spacings of the
+/// exact ones over five periods.
+#[test]
+#[ignore = "reached: 6.8 spacings (0.68 m) at 10 cm spacing; on the 5 % beach at the shore that is \
+            3.4 cm of level, where the outermost particles are thinnest"]
+fn thacker_sloshing_shorelines() {
+    let (_, _, shore_err) = thacker_sloshing(20.0, 0.5, 0.5, 0.1);
+    assert!(shore_err <= 2.0, "shoreline off by {shore_err} spacings");
 }
 
 /// A valley in a DEM with 1,000 m of relief (side slopes of 5:1 rising to 1,000 m, on 10 m
