@@ -111,6 +111,12 @@ fn dam_break_onto_a_dry_bed_front_position() {
 
 /// Almost dry: 1e-6 of the upstream depth downstream. The tiny particles must not blow up:
 /// no NaN, no collapse of the step, no speed above Ritter's front speed 2 √(g h0) + 25 %.
+///
+/// The step's smallest value falls with the depth ratio (same case, 5 s): 1e-1: 0.15 of the
+/// first step, 3,500 steps; 1e-2: 2.6e-2, 17,000 steps; 1e-3: 5.1e-3, 58,000 steps (the dry
+/// bed takes 667); 1e-4 and below: below 1e-3 within 0.07 s. A light particle swept into
+/// the bore takes the bore's density in its kernel sum, and its smoothing length, tied to its
+/// own mass (h^D ρ constant), shrinks with the mass ratio.
 #[test]
 #[ignore = "reached: the time step collapses at t = 0.069 s (2.4e-6 s, 3e-4 of the first): a 1e-6 m particle \
             (mass 5e-5 kg) swept into the bore takes the bore's density, and its h = h0 rho0/rho falls \
