@@ -500,9 +500,16 @@ fn lake_at_rest_against_a_dry_step_bank() {
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
-/// A 2D parabolic bowl b = h0 r²/a² on a grid DEM, `level` the surface at rest, `tilt` a slope
-/// of the initial surface (Thacker's planar solution at t = 0) in x.
-fn bowl_json(a: f64, h0: f64, half: f64, cs: f64, dx: f64, tilt: f64) -> String {
+/// A 2D parabolic bowl b = h0 r²/a² on a grid DEM over [−half, half]², the water at rest at h0
+/// (`surface` None) or up to `surface(x)` (a plane's strips one spacing wide).
+fn bowl_json(
+    a: f64,
+    h0: f64,
+    half: f64,
+    cs: f64,
+    dx: f64,
+    surface: Option<&dyn Fn(f64) -> f64>,
+) -> String {
     let n = (2.0 * half / cs).round() as usize;
     let mut z = Vec::with_capacity(n * n);
     for row in (0..n).rev() {
@@ -514,29 +521,27 @@ fn bowl_json(a: f64, h0: f64, half: f64, cs: f64, dx: f64, tilt: f64) -> String 
             z.push(h0 * (x * x + y * y) / (a * a));
         }
     }
-    let level = if tilt == 0.0 {
-        format!(
-            r#"{{ "box": [{}, {}, {half}, {half}], "level": {h0} }}"#,
-            -half, -half
-        )
-    } else {
-        // A tilted plane as thin strips of level.
-        let strips = 200;
+    let level = if let Some(surface) = surface {
+        let strips = (2.0 * half / dx).round() as usize;
         (0..strips)
             .map(|k| {
                 let (x0, x1) = (
                     -half + 2.0 * half * k as f64 / strips as f64,
                     -half + 2.0 * half * (k + 1) as f64 / strips as f64,
                 );
-                let xm = 0.5 * (x0 + x1);
                 format!(
                     r#"{{ "box": [{x0}, {}, {x1}, {half}], "level": {} }}"#,
                     -half,
-                    h0 + tilt * xm
+                    surface(0.5 * (x0 + x1))
                 )
             })
             .collect::<Vec<_>>()
             .join(",")
+    } else {
+        format!(
+            r#"{{ "box": [{}, {}, {half}, {half}], "level": {h0} }}"#,
+            -half, -half
+        )
     };
     format!(
         r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
@@ -551,13 +556,15 @@ fn bowl_json(a: f64, h0: f64, half: f64, cs: f64, dx: f64, tilt: f64) -> String 
 /// A lake at rest in a parabolic bowl, its shoreline a wet/dry edge all round: max |v| stays
 /// below 1 % of the wave speed √(g h0) at the centre (the shoreline particles feel the kernel's
 /// truncation first), and the surface of the water deeper than 1 cm stays level to 1 cm.
+/// (Not a 2D matter: the 1D canal of the Thacker test below at rest, a = 20 m, h0 = 0.5 m,
+/// 10 cm spacing, reaches 0.072 m/s within 200 s, 3 % of √(g h0).)
 #[test]
 #[ignore = "reached: max |v| 0.195 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), 0.0198 m/s), \
             surface off by 1.8 cm; the energy rises 6.8 times the peak kinetic energy (the shoreline \
             gains energy)"]
 fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
     let (a, h0) = (4.0, 0.4);
-    let json = bowl_json(a, h0, 5.0, 0.1, 0.1, 0.0);
+    let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None);
     let (vmax, eta, w) = lake_watch(&json, 4.0, h0, 0.01);
     let bound = 0.01 * (G * h0).sqrt();
     println!(
@@ -680,6 +687,43 @@ fn thacker_sloshing_against_the_exact_solution() {
 fn thacker_sloshing_shorelines() {
     let (_, _, shore_err) = thacker_sloshing(20.0, 0.5, 0.5, 0.1);
     assert!(shore_err <= 2.0, "shoreline off by {shore_err} spacings");
+}
+
+/// Thacker's planar sloshing in a 2D paraboloid b = h0 r²/a² (a = 8 m, h0 = 0.2 m, B = 0.2 m/s,
+/// period 25.4 s; 20 cm spacing on 20 cm DEM cells, 5,000 particles; the model's vertical
+/// inertia, ⟨b'²⟩ = 4.2e-4, shifts the phase by 0.6 % of B over these three periods): the same
+/// exact solution as in 1D (u = B sin ωt, v = 0, a planar surface), frictionless and closed,
+/// three periods. Bounds: the energy not rising; at the centre u within 5 % of B and |v|
+/// below 5 % of B.
+#[test]
+#[ignore = "reached: the energy rises 1.12e-2 of the peak kinetic energy (bound 1e-2), the centre's u is \
+            off by 6.8 % of B (bound 5 %; v stays 0 there), particles at the shoreline reach 0.405 m/s \
+            (2 B); 50 s wall on 2 threads"]
+fn thacker_sloshing_in_a_paraboloid_2d() {
+    let (a, h0, b_amp, dx) = (8.0, 0.2, 0.2, 0.2);
+    let omega = (2.0 * G * h0).sqrt() / a;
+    let period = 2.0 * std::f64::consts::PI / omega;
+    let surface = |x: f64| h0 - b_amp * omega / G * x - b_amp * b_amp / (2.0 * G);
+    let json = bowl_json(a, h0, 10.0, 0.2, dx, Some(&surface));
+    let mut w = Watched::new(&json, 2);
+    let (mut u_err, mut v_max) = (0.0f64, 0.0f64);
+    let checks = 20;
+    for k in 1..=3 * checks {
+        let t = period * k as f64 / checks as f64;
+        w.advance_to(t);
+        let (_, u, v) = w.sim.probe(0.0, 0.0).expect("wet centre");
+        u_err = u_err.max((u - b_amp * (omega * t).sin()).abs());
+        v_max = v_max.max(v.abs());
+    }
+    println!(
+        "Thacker 2D, 3 periods of {period:.2} s: max |u - u_exact| at the centre {:.2} % of B, max |v| {:.2} % of B; {}",
+        100.0 * u_err / b_amp,
+        100.0 * v_max / b_amp,
+        w.summary()
+    );
+    assert_energy(&w, "Thacker 2D");
+    assert!(u_err <= 0.05 * b_amp, "u off by {u_err}");
+    assert!(v_max <= 0.05 * b_amp, "v up to {v_max}");
 }
 
 /// A valley in a DEM with 1,000 m of relief (side slopes of 5:1 rising to 1,000 m, on 10 m
