@@ -453,8 +453,8 @@ fn thin_sheet_onto_a_dry_steep_rough_bed() {
 
 /// No particle reverses anywhere, the inflow's first rows included.
 #[test]
-#[ignore = "reached: 10 particle-steps with vx < 0, all within 1.3 cm of the inflow in its first 0.2 s \
-            (down to -3.72 m/s): the inflow's first rows onto the dry bed, not the friction"]
+#[ignore = "reached: 10 particle-steps with vx < 0 between t = 0.197 s and 40 s, all within 1.3 cm of the \
+            inflow (down to -3.72 m/s): rows just emitted at the inflow, not the friction"]
 fn thin_sheet_no_particle_reverses_at_the_inflow() {
     let r = thin_sheet();
     assert_eq!(r.reversals, 0, "velocities reversed");
