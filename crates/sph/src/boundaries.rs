@@ -758,11 +758,27 @@ impl Simulation {
                 Kind::Inflow {
                     discharge,
                     min_row_depth,
-                    ..
+                    velocity,
                 } => {
                     let owed = series_integral(&discharge, t0, t1).max(0.0);
                     let q1 = series_at(&discharge, t1).max(0.0);
                     let (depth, _) = o.inflow_state(q1, t1, dim);
+                    // Without a user velocity, an inflow into water deeper than its own depth
+                    // (a subcritical inflow: its depth is the water's, not Manning's) enters at
+                    // the depth of the water next to it, more slowly.
+                    let depth = if velocity.is_none() {
+                        depth.max(o.depth_inside(
+                            &self.x,
+                            &self.y,
+                            &self.mass,
+                            &self.density,
+                            &keep,
+                            dpd,
+                            spacing,
+                        ))
+                    } else {
+                        depth
+                    };
                     let row_depth = depth.max(min_row_depth);
                     let speed = if row_depth > 0.0 {
                         q1 / (o.width * row_depth)
@@ -894,6 +910,36 @@ impl Simulation {
         }
         for e in emissions {
             self.append_particles(e);
+        }
+    }
+}
+
+impl OpenBoundary {
+    /// Mean depth of the water within two spacings of the segment (volume-weighted; 0 if none).
+    #[allow(clippy::too_many_arguments)]
+    fn depth_inside(
+        &self,
+        x: &[f64],
+        y: &[f64],
+        mass: &[f64],
+        density: &[f64],
+        keep: &[bool],
+        density_per_depth: f64,
+        spacing: f64,
+    ) -> f64 {
+        let (mut volume, mut depth_sum) = (0.0, 0.0);
+        for (i, &kept) in keep.iter().enumerate() {
+            let (d, f) = self.project(x[i], y[i]);
+            if kept && (0.0..=2.0 * spacing).contains(&d) && OpenBoundary::alongside(f) {
+                let v = mass[i] / density[i];
+                volume += v;
+                depth_sum += v * density[i] / density_per_depth;
+            }
+        }
+        if volume > 0.0 {
+            depth_sum / volume
+        } else {
+            0.0
         }
     }
 }

@@ -354,8 +354,6 @@ fn transcritical_bump_with_a_hydraulic_jump_from_the_exact_state() {
 /// derive the inflow's depth itself, and on this frictionless flat reach there is no normal
 /// depth to derive.
 #[test]
-#[ignore = "reached: the time step collapses at t = 42.8 s (2.4e-6 s, 3.6e-4 of the first): the inflow's \
-            rows pile up at x = 0, a particle at x = 1.3e-4 m reaches 10.8 m depth and 47.6 m/s, h 4.6e-4 m"]
 fn transcritical_bump_with_a_hydraulic_jump_inflow_without_velocity() {
     let (err, jump, jump_exact) = bump_with_a_jump(false, false, 300.0);
     assert!(err <= 0.05, "L1 depth error {err}");
@@ -453,8 +451,6 @@ fn thin_sheet_onto_a_dry_steep_rough_bed() {
 
 /// No particle reverses anywhere, the inflow's first rows included.
 #[test]
-#[ignore = "reached: 10 particle-steps with vx < 0 between t = 0.197 s and 40 s, all within 1.3 cm of the \
-            inflow (down to -3.72 m/s): rows just emitted at the inflow, not the friction"]
 fn thin_sheet_no_particle_reverses_at_the_inflow() {
     let r = thin_sheet();
     assert_eq!(r.reversals, 0, "velocities reversed");
