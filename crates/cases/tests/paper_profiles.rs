@@ -18,11 +18,19 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     let e = profile_errors(&stations, &sa, (0.0, case.length_m));
     let paper = TABLE5[table5_row];
     let expected_inflow = inflow_volume_m3(&prepared.scenario, s.simulated_s);
-    let inflow_err = (s.volume.inflow_m3 - expected_inflow).abs() / expected_inflow;
+    // The inflow boundary's own volume (the level boundary downstream may let water in too).
+    let inflow_m3: f64 = s
+        .volume
+        .boundaries
+        .iter()
+        .filter(|b| b.kind == "inflow")
+        .map(|b| b.inflow_m3)
+        .sum();
+    let inflow_err = (inflow_m3 - expected_inflow).abs() / expected_inflow;
     eprintln!(
         "{file}: {} at t = {} s, {} steps; Error d {:.3e} (paper {:.3e}) at x = {}, Error vx {:.3e} (paper {:.3e}) at x = {}; inflow {} m3 vs {} m3 ({:.2e}); volume error {:.2e} %",
         s.status, s.simulated_s, s.steps, e.depth, paper.depth, e.at_x[0], e.vx, paper.vx, e.at_x[1],
-        s.volume.inflow_m3, expected_inflow, inflow_err, s.volume.error_pct
+        inflow_m3, expected_inflow, inflow_err, s.volume.error_pct
     );
     assert_eq!(e.stations, stations.len());
     assert!(
@@ -39,8 +47,7 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     );
     assert!(
         inflow_err <= 1e-4,
-        "inflow {} vs {expected_inflow}",
-        s.volume.inflow_m3
+        "inflow {inflow_m3} vs {expected_inflow}"
     );
     assert!(
         s.volume.error_pct.abs() <= 0.01,
@@ -51,13 +58,13 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
 }
 
 #[test]
-#[ignore = "with main 8d72fcf the downstream level boundary wanders above its 5 m stage and the backwater sits too high: Error d 1.72 (at x = 5550) vs bar 2.84e-3, Error vx 0.26 vs 8.7e-4, not steady by 40000 s; inflow (80000 m3 exact) and volume balance (1.6e-13 %) pass"]
+#[ignore = "reached (main b21c394): Error d 5.33e-3 at x = 9050 vs bar 2.84e-3 (paper 1.42e-2), Error vx 1.51e-3 vs bar 8.7e-4 (paper 4.36e-3): the profile sits 0.3-0.5 % low over the backwater; the inflow's own volume (80000 m3) and the balance (6e-14 %) pass"]
 fn m1_1d_100m() {
     check("paper_m1_1d_100m.json", M1_1D, 0);
 }
 
 #[test]
-#[ignore = "with main 8d72fcf the inflow end piles up (Error d 2.39, Error vx 0.99, both at x = 50) vs bars 1.16e-2 and 4.9e-3; away from the ends (300 m) Error d was 2.6e-2 and Error vx 9.6e-3 with e99725a; inflow (exact) and volume balance pass"]
+#[ignore = "reached (main b21c394): Error d 4.68e-2 vs bar 1.16e-2 (paper 5.8e-2) and Error vx 2.46e-2 vs bar 4.9e-3 (paper 2.45e-2), both at x = 16550, the last station, 100 m from the 1 m control where the drawdown is steepest (a 120 m kernel smooths it): |d - d_sa| / d_sa grows toward it, 7.5e-3 at 15250 m, 2.1e-2 at 16050 m, under 1.2e-3 upstream of 13 km; inflow and balance pass"]
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }

@@ -59,7 +59,7 @@ pub struct Summary {
     pub volume: VolumeBalance,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VolumeBalance {
     pub initial_m3: f64,
     pub inflow_m3: f64,
@@ -67,6 +67,22 @@ pub struct VolumeBalance {
     pub final_m3: f64,
     /// 100 x (final - initial - inflow + outflow) / max(initial + inflow, tiny).
     pub error_pct: f64,
+    /// Per open boundary, in the scenario's order: what entered and left through it (absent
+    /// when there are none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub boundaries: Vec<BoundaryVolume>,
+}
+
+/// The volumes one open boundary passed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoundaryVolume {
+    /// Its index in the scenario's `boundaries`.
+    pub index: usize,
+    /// Its `type`: `inflow`, `outflow`, `level` or `free`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub inflow_m3: f64,
+    pub outflow_m3: f64,
 }
 
 impl VolumeBalance {
@@ -79,6 +95,7 @@ impl VolumeBalance {
             outflow_m3,
             final_m3,
             error_pct,
+            boundaries: Vec::new(),
         }
     }
 }

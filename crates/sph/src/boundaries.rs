@@ -444,6 +444,23 @@ impl OpenBoundaries {
         self.list.iter().map(|o| o.inflow_m3).sum::<f64>() + self.held_m3()
     }
 
+    /// Per boundary, in the scenario's order: its type, the volume that entered through it
+    /// (an inflow's including what its buffer holds) and the volume that left.
+    pub(crate) fn volumes(&self) -> Vec<(&'static str, f64, f64)> {
+        self.list
+            .iter()
+            .map(|o| {
+                let (kind, held) = match o.kind {
+                    Kind::Inflow { .. } => ("inflow", o.pending_m3),
+                    Kind::Outflow { .. } => ("outflow", 0.0),
+                    Kind::Level { .. } => ("level", 0.0),
+                    Kind::Free => ("free", 0.0),
+                };
+                (kind, o.inflow_m3 + held, o.outflow_m3)
+            })
+            .collect()
+    }
+
     /// Water held in the inflows' buffers: it entered by the hydrograph and is part of the
     /// domain's volume, but is not a particle yet.
     pub(crate) fn held_m3(&self) -> f64 {

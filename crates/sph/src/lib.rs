@@ -17,7 +17,7 @@ mod walls;
 pub use sim::Pass;
 pub use sim::{Simulation, GRAVITY, WATER_DENSITY};
 
-use floodsph_results::{GaugeSample, GaugeSeries, Grid, Summary, VolumeBalance};
+use floodsph_results::{BoundaryVolume, GaugeSample, GaugeSeries, Grid, Summary, VolumeBalance};
 use floodsph_scenario::{Boundary, Prepared};
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -126,6 +126,8 @@ pub fn run(
     let mut last_progress = Instant::now();
     let mut particle_steps = 0u64;
     let mut particles_max = sim.particles();
+    // Particles outside the domain (through a wall, or onto NODATA), the most at any output.
+    let mut particles_lost = pool.install(|| sim.particles_outside());
     let mut steady = scenario.numerics.stop_when_steady.as_ref().map(|stop| {
         steady::SteadyMonitor::new(
             stop,
@@ -174,6 +176,7 @@ pub fn run(
             });
         }
         record(&sim, target, observer, &mut gauges);
+        particles_lost = particles_lost.max(pool.install(|| sim.particles_outside()));
         if let Some(m) = steady.as_mut() {
             let samples: Vec<GaugeSample> = gauges
                 .iter()
@@ -195,16 +198,30 @@ pub fn run(
         steps: sim.steps,
         particles_max,
         particles_final: sim.particles(),
-        particles_lost: 0,
+        particles_lost,
         particle_steps_per_s: particle_steps as f64 / wall_s.max(1e-9),
         particle_spacing_m: sim.params.spacing_m,
         threads: pool.current_num_threads(),
-        volume: VolumeBalance::new(
-            initial_volume,
-            sim.inflow_m3(),
-            sim.outflow_m3(),
-            sim.volume_m3(),
-        ),
+        volume: VolumeBalance {
+            boundaries: sim
+                .open
+                .volumes()
+                .into_iter()
+                .enumerate()
+                .map(|(index, (kind, inflow_m3, outflow_m3))| BoundaryVolume {
+                    index,
+                    kind: kind.to_string(),
+                    inflow_m3,
+                    outflow_m3,
+                })
+                .collect(),
+            ..VolumeBalance::new(
+                initial_volume,
+                sim.inflow_m3(),
+                sim.outflow_m3(),
+                sim.volume_m3(),
+            )
+        },
     };
     Ok(RunOutput {
         summary,
@@ -389,6 +406,15 @@ impl Simulation {
         wet_depth_m: f64,
     ) -> Vec<GaugeSample> {
         observe::sample_gauges(self, gauges, self.t, wet_depth_m)
+    }
+
+    /// Fluid particles outside the domain: through a wall or onto NODATA (0 unless a wall leaks).
+    pub fn particles_outside(&self) -> usize {
+        use rayon::prelude::*;
+        (0..self.n)
+            .into_par_iter()
+            .filter(|&i| !self.domain.contains(self.x[i], self.y[i]))
+            .count()
     }
 
     /// Whether a point lies inside the domain.
