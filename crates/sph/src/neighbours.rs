@@ -141,10 +141,20 @@ impl CellGrid {
         }
     }
 
-    /// Every point j with |(x, y) - x_j| < max(r, radius_j), all of which lie within `reach`
-    /// (>= r): only the cells a disc of radius `reach` touches are scanned, row by row.
+    /// Write to `out` from `*used` on every point j with |(x, y) - x_j| < max(r, radius_j),
+    /// all of which lie within `reach` (>= r), and advance `*used` past them: only the cells a
+    /// disc of radius `reach` touches are scanned, row by row. `out` only grows (its length is
+    /// the buffer's, `*used` the entries in use). Without a branch per candidate: every
+    /// candidate is written, and the write position advances only for a hit (about half of
+    /// them are, which no branch predictor can guess).
     #[inline]
-    fn for_each_within(&self, x: f64, y: f64, r: f64, reach: f64, f: &mut impl FnMut(u32)) {
+    fn append_within(
+        &self,
+        (x, y, r): (f64, f64, f64),
+        reach: f64,
+        out: &mut Vec<u32>,
+        used: &mut usize,
+    ) {
         // A hair wider than the disc, so rounding cannot drop a cell it touches.
         let reach = reach * (1.0 + 1e-9);
         let (ox, oy, cs) = (self.origin[0], self.origin[1], self.cell_size);
@@ -176,13 +186,20 @@ impl CellGrid {
                 .zip(&self.sorted_y[a..b])
                 .zip(&self.sorted_radius[a..b])
                 .zip(&self.points[a..b]);
+            let need = *used + (b - a);
+            if need > out.len() {
+                // A little beyond the need: the buffer's length is resident memory.
+                out.resize(need + 64, 0);
+            }
+            let slots = &mut out[*used..need];
+            let mut hits = 0;
             for (((&xj, &yj), &rj), &p) in candidates {
                 let (dx, dy) = (x - xj, y - yj);
                 let reach = if rj > r { rj } else { r };
-                if dx * dx + dy * dy < reach * reach {
-                    f(p);
-                }
+                slots[hits] = p;
+                hits += (dx * dx + dy * dy < reach * reach) as usize;
             }
+            *used += hits;
         }
     }
 
@@ -265,14 +282,15 @@ impl PointIndex {
         }
     }
 
-    /// Every point j with |(x, y) - x_j| < max(r, radius_j), level by level, cell by cell.
+    /// Write to `out` from `*used` on every point j with |(x, y) - x_j| < max(r, radius_j),
+    /// level by level, cell by cell, and advance `*used` past them (`out` only grows).
     #[inline]
-    pub fn for_each_within(&self, x: f64, y: f64, r: f64, mut f: impl FnMut(u32)) {
+    pub fn append_within(&self, x: f64, y: f64, r: f64, out: &mut Vec<u32>, used: &mut usize) {
         for (grid, &reach) in self.levels.iter().zip(&self.reach) {
             if grid.points.is_empty() {
                 continue;
             }
-            grid.for_each_within(x, y, r, r.max(reach), &mut f);
+            grid.append_within((x, y, r), r.max(reach), out, used);
         }
     }
 
@@ -296,6 +314,8 @@ pub struct ListBlock {
     start: Vec<u32>,
     /// Entries in use from each start (lists can be pruned in place).
     len: Vec<u32>,
+    /// The lists, one after the other; the buffer only grows (entries past the last list's
+    /// end are left from earlier steps).
     list: Vec<u32>,
 }
 
@@ -306,20 +326,21 @@ impl ListBlock {
         &self.list[a..a + self.len[k] as usize]
     }
 
-    /// Keep only the entries of particle k's list for which `keep` holds (order kept).
+    /// Keep only the entries of particle k's list for which `keep` holds (order kept). Every
+    /// entry is written back and the write position advances only for those kept: no branch.
     #[inline]
     pub fn retain(&mut self, k: usize, mut keep: impl FnMut(u32) -> bool) {
         let a = self.start[k] as usize;
         let len = self.len[k] as usize;
-        let mut w = a;
-        for r in a..a + len {
-            let j = self.list[r];
-            if keep(j) {
-                self.list[w] = j;
-                w += 1;
-            }
+        let list = &mut self.list[a..a + len];
+        let mut w = 0;
+        for r in 0..len {
+            let j = list[r];
+            let kept = keep(j);
+            list[w] = j;
+            w += kept as usize;
         }
-        self.len[k] = (w - a) as u32;
+        self.len[k] = w as u32;
     }
 }
 
@@ -348,16 +369,14 @@ impl NeighbourLists {
                 let range = c * CHUNK..((c + 1) * CHUNK).min(n);
                 block.start.clear();
                 block.len.clear();
-                block.list.clear();
+                let mut used = 0;
                 for i in range {
-                    let before = block.list.len();
+                    let before = used;
                     block.start.push(before as u32);
-                    let list = &mut block.list;
-                    list.reserve(128);
-                    index.for_each_within(x[i], y[i], radius[i], |j| list.push(j));
-                    block.len.push((block.list.len() - before) as u32);
+                    index.append_within(x[i], y[i], radius[i], &mut block.list, &mut used);
+                    block.len.push((used - before) as u32);
                 }
-                block.start.push(block.list.len() as u32);
+                block.start.push(used as u32);
             });
     }
 }
