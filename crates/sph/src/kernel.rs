@@ -105,40 +105,63 @@ impl CubicSpline {
 }
 
 impl KernelAt {
-    /// W and ∂W/∂r at distance r (zero outside the support).
+    /// W and ∂W/∂r at distance r (zero outside the support: W is +0 there, ∂W/∂r ±0, which
+    /// leave a sum unchanged, so a pair loop needs no support test of its own: the outer piece
+    /// is taken with 2 − q floored at 0). Each piece is the same expression as in
+    /// [`CubicSpline::w`], so the same bits.
+    ///
+    /// (Selecting the piece without a branch, `std::hint::select_unpredictable`, removed half
+    /// the simulated mispredictions of the pair loops but cost 6 % more instructions per step
+    /// and measured slower: 2,314 against 2,188 CPU ns per particle-step.)
     #[inline(always)]
     pub fn w_and_dw(&self, r: f64) -> (f64, f64) {
         let q = r * self.inv_h;
+        let t = (2.0 - q).max(0.0);
+        let inner = (
+            self.w_norm * (1.0 - q * q * (1.5 - 0.75 * q)),
+            self.dw_norm * (q * (2.25 * q - 3.0)),
+        );
+        let outer = (
+            self.w_norm * 0.25 * t * t * t,
+            self.dw_norm * (-0.75 * t * t),
+        );
         if q <= 1.0 {
-            (
-                self.w_norm * (1.0 - q * q * (1.5 - 0.75 * q)),
-                self.dw_norm * (q * (2.25 * q - 3.0)),
-            )
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            (
-                self.w_norm * 0.25 * t * t * t,
-                self.dw_norm * (-0.75 * t * t),
-            )
+            inner
         } else {
-            (0.0, 0.0)
+            outer
         }
     }
 
     /// ∂W/∂r / r at distance r > 0 (zero outside the support): the factor of x_ij in ∇W.
     #[inline(always)]
     pub fn dw_dr_over_r(&self, r: f64, inv_r: f64) -> f64 {
-        let q = r * self.inv_h;
-        let f = if q <= 1.0 {
-            q * (2.25 * q - 3.0)
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            -0.75 * t * t
-        } else {
-            0.0
-        };
-        self.dw_norm * f * inv_r
+        gradient_factor(self.inv_h, self.dw_norm, r, inv_r)
     }
+
+    /// 1 / h.
+    #[inline(always)]
+    pub fn inv_h(&self) -> f64 {
+        self.inv_h
+    }
+
+    /// σ / h^(D+1), the normalisation of ∂W/∂r.
+    #[inline(always)]
+    pub fn dw_norm(&self) -> f64 {
+        self.dw_norm
+    }
+}
+
+/// ∂W/∂r / r at distance r > 0 from the two factors of [`KernelAt`] (1 / h and σ / h^(D+1)),
+/// for pair loops that keep those factors per point instead of dividing by every neighbour's h.
+/// Zero (±0) outside the support (see [`KernelAt::w_and_dw`]).
+#[inline(always)]
+pub fn gradient_factor(inv_h: f64, dw_norm: f64, r: f64, inv_r: f64) -> f64 {
+    let q = r * inv_h;
+    let t = (2.0 - q).max(0.0);
+    let inner = q * (2.25 * q - 3.0);
+    let outer = -0.75 * t * t;
+    let f = if q <= 1.0 { inner } else { outer };
+    dw_norm * f * inv_r
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@
 
 use crate::bed::{BedSample, BedSurface};
 use crate::boundaries::OpenBoundaries;
-use crate::kernel::CubicSpline;
+use crate::kernel::{gradient_factor, CubicSpline};
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_scenario::{ManningField, Prepared, Stabilization};
@@ -83,8 +83,16 @@ pub struct Simulation {
     signal_speed: Vec<f64>,
     /// Volume m / ρ of each point (area in 2D, length in 1D), after the density.
     volume: Vec<f64>,
+    /// The kernel factors 1 / h and σ / h^(D+1) of each point, after the density: the force
+    /// pass multiplies by its neighbours' instead of dividing by their h.
+    kernel_inv_h: Vec<f64>,
+    kernel_dw_norm: Vec<f64>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
+    /// R^{4/3} of each fluid particle for the friction (R the hydraulic radius), and whether
+    /// it still matches the densities and the particles (see `update_friction_radius`).
+    friction_radius_power: Vec<f64>,
+    friction_radius_valid: bool,
     /// Search radius 2 H of each point for this step.
     search_radius: Vec<f64>,
     /// Bed elevation under each point (a ghost carries its source's, so the mirrored surface is
@@ -165,7 +173,11 @@ impl Simulation {
             pressure: vec![0.0; n],
             signal_speed: vec![0.0; n],
             volume: vec![0.0; n],
+            kernel_inv_h: vec![0.0; n],
+            kernel_dw_norm: vec![0.0; n],
             velocity_gradient: vec![[0.0; 4]; n],
+            friction_radius_power: Vec::new(),
+            friction_radius_valid: false,
             search_radius: vec![0.0; n],
             bed_z: vec![0.0; n],
             bed_under: vec![BedSample::default(); n],
@@ -276,6 +288,11 @@ impl Simulation {
         self.drift(dt);
         let (t0, t1) = (self.t, self.t + dt);
         self.apply_open_boundaries(t0, t1, t1 >= self.end_time_s * (1.0 - 1e-12));
+        if !self.open.is_empty() {
+            // Whatever the open boundaries did to the particles, the friction's R^{4/3} is
+            // taken afresh.
+            self.friction_radius_valid = false;
+        }
         self.stage = self.open.stages(t1);
         // Forces at the end of the step use the velocity predicted with the old acceleration.
         self.predict_velocity(half);
@@ -288,15 +305,16 @@ impl Simulation {
     /// v ← (v + a Δt) / (1 + Δt g n² |v| / R^{4/3}) (friction point-implicit).
     #[inline(never)]
     fn kick(&mut self, dt: f64) {
+        self.update_friction_radius();
         let (ax, ay) = (&self.ax, &self.ay);
-        let (x, y, density) = (&self.x, &self.y, &self.density);
+        let (x, y, radius_power) = (&self.x, &self.y, &self.friction_radius_power);
         let friction = FrictionModel::new(&self.params, &self.manning);
         (&mut self.vx[..], &mut self.vy[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (vx, vy))| {
                 let (ux, uy) = (*vx + dt * ax[i], *vy + dt * ay[i]);
-                let s = friction.factor(x[i], y[i], density[i], ux, uy, dt);
+                let s = friction.factor(x[i], y[i], radius_power[i], ux, uy, dt);
                 *vx = ux * s;
                 *vy = uy * s;
             });
@@ -304,21 +322,37 @@ impl Simulation {
 
     #[inline(never)]
     fn predict_velocity(&mut self, dt: f64) {
+        self.update_friction_radius();
         let n = self.n;
         self.ux.truncate(n);
         self.uy.truncate(n);
         let friction = FrictionModel::new(&self.params, &self.manning);
         let (vx, vy, ax, ay) = (&self.vx, &self.vy, &self.ax, &self.ay);
-        let (x, y, density) = (&self.x, &self.y, &self.density);
+        let (x, y, radius_power) = (&self.x, &self.y, &self.friction_radius_power);
         (&mut self.ux[..], &mut self.uy[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (ux, uy))| {
                 let (px, py) = (vx[i] + dt * ax[i], vy[i] + dt * ay[i]);
-                let s = friction.factor(x[i], y[i], density[i], px, py, dt);
+                let s = friction.factor(x[i], y[i], radius_power[i], px, py, dt);
                 *ux = px * s;
                 *uy = py * s;
             });
+    }
+
+    /// R^{4/3} of every fluid particle, unless still valid: it depends on the density alone,
+    /// which changes only in `evaluate` (and the particle set only at the open boundaries), so
+    /// a step computes it once after the density instead of once per kick.
+    fn update_friction_radius(&mut self) {
+        if self.friction_radius_valid {
+            return;
+        }
+        let friction = FrictionModel::new(&self.params, &self.manning);
+        let density = &self.density[..self.n];
+        self.friction_radius_power.clear();
+        self.friction_radius_power
+            .par_extend(density.par_iter().map(|&rho| friction.radius_power(rho)));
+        self.friction_radius_valid = true;
     }
 
     /// x ← x + v Δt, reflected at walls.
@@ -364,6 +398,7 @@ impl Simulation {
 
     /// Reorder, make ghosts and neighbour lists, then density, velocity gradients and forces.
     fn evaluate(&mut self, dt: f64) {
+        self.friction_radius_valid = false;
         self.prepare_neighbours(dt);
         self.compute_density();
         self.compute_velocity_gradients();
@@ -426,6 +461,8 @@ impl Simulation {
             &mut self.bed_z,
             &mut self.signal_speed,
             &mut self.volume,
+            &mut self.kernel_inv_h,
+            &mut self.kernel_dw_norm,
         ] {
             v.truncate(n);
         }
@@ -498,6 +535,7 @@ impl Simulation {
 
     /// Keep the fluid particles with `keep[i]` (ghosts must have been truncated).
     pub(crate) fn retain_particles(&mut self, keep: &[bool]) {
+        self.friction_radius_valid = false;
         fn retain<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
             let mut k = 0;
             v.retain(|_| {
@@ -532,6 +570,7 @@ impl Simulation {
     /// Append new fluid particles (ghosts must have been truncated). Their smoothing length
     /// follows h = smoothing_ratio (m / ρ)^(1/D), as the initial lattice's does.
     pub(crate) fn append_particles(&mut self, e: Seed) {
+        self.friction_radius_valid = false;
         let dim = self.params.dim as i32;
         let ratio = self.params.smoothing_ratio;
         for k in 0..e.x.len() {
@@ -730,14 +769,12 @@ impl Simulation {
                     loop {
                         h = smoothing_length_of(p, constant[i], rho).min(h_limit);
                         let at = kernel.at(h);
-                        let support = 2.0 * h;
                         (sum, alpha) = (0.0, 0.0);
+                        // Beyond the support W and ∂W/∂r are zero: no test per pair.
                         for &(r, m) in pairs.iter() {
-                            if r < support {
-                                let (w, dw) = at.w_and_dw(r);
-                                sum += m * w;
-                                alpha -= m * r * dw;
-                            }
+                            let (w, dw) = at.w_and_dw(r);
+                            sum += m * w;
+                            alpha -= m * r * dw;
                         }
                         iterations += 1;
                         let residual = rho - sum;
@@ -776,22 +813,38 @@ impl Simulation {
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
     }
 
-    /// Signal speed c + |u| and volume m / ρ of every point (ghosts included: a mirror keeps
-    /// |u|).
+    /// Signal speed c + |u|, volume m / ρ and kernel factors of every point (ghosts included:
+    /// a mirror keeps |u|).
     #[inline(never)]
     fn compute_signal_speeds(&mut self) {
         let g = GRAVITY;
         let dpd = self.params.density_per_depth;
-        let (density, ux, uy, mass) = (&self.density, &self.ux, &self.uy, &self.mass);
+        let kernel = self.kernel;
+        let (density, ux, uy, mass, h) = (
+            &self.density,
+            &self.ux,
+            &self.uy,
+            &self.mass,
+            &self.smoothing_length,
+        );
         let total = self.x.len();
         self.signal_speed.resize(total, 0.0);
         self.volume.resize(total, 0.0);
-        (&mut self.signal_speed[..], &mut self.volume[..])
+        self.kernel_inv_h.resize(total, 0.0);
+        self.kernel_dw_norm.resize(total, 0.0);
+        (
+            &mut self.signal_speed[..],
+            &mut self.volume[..],
+            &mut self.kernel_inv_h[..],
+            &mut self.kernel_dw_norm[..],
+        )
             .into_par_iter()
             .enumerate()
-            .for_each(|(j, (c, v))| {
+            .for_each(|(j, (c, v, inv_h, dw_norm))| {
                 *c = (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]);
                 *v = mass[j] / density[j];
+                let at = kernel.at(h[j]);
+                (*inv_h, *dw_norm) = (at.inv_h(), at.dw_norm());
             });
     }
 
@@ -906,6 +959,7 @@ impl Simulation {
         // Every point array cut to one length: one bounds check per neighbour serves them all.
         let total = self.x.len();
         let (bed_z, volume) = (&self.bed_z[..total], &self.volume[..total]);
+        let (inv_h, dw_norm) = (&self.kernel_inv_h[..total], &self.kernel_dw_norm[..total]);
         let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed, signal_speed) = (
             &self.x[..total],
             &self.y[..total],
@@ -942,22 +996,28 @@ impl Simulation {
                     }
                     let inv_r = 1.0 / r;
                     let fi = at_i.dw_dr_over_r(r, inv_r);
-                    let fj = kernel.at(hj).dw_dr_over_r(r, inv_r);
+                    let fj = gradient_factor(inv_h[j], dw_norm[j], r, inv_r);
                     let (du, dv) = (ui - ux[j], vi - uy[j]);
                     let signal = ci.max(signal_speed[j]);
                     let mean_density = 0.5 * (rho_i + density[j]);
                     let eta = 0.1 * 0.5 * (hi + hj);
                     let pi_ij = match stabilization {
                         Stabilization::LaxFriedrichsMuscl => {
+                            // δ (1 − φ), φ = (clamp(r_i, 0, 1) + clamp(r_j, 0, 1)) / 2 with
+                            // r = (∇u · x_ij) / δ. δ clamp(a / δ, 0, 1) is a clamped between
+                            // 0 and δ: the same limiter without a division.
                             let limit = |di: [f64; 2], dj: [f64; 2], delta: f64| -> f64 {
                                 if delta.abs() < 1e-12 {
                                     return 0.0;
                                 }
-                                let inv = 1.0 / delta;
-                                let ri = (di[0] * dx + di[1] * dy) * inv;
-                                let rj = (dj[0] * dx + dj[1] * dy) * inv;
-                                let phi = 0.5 * (ri.clamp(0.0, 1.0) + rj.clamp(0.0, 1.0));
-                                delta * (1.0 - phi)
+                                let (lo, hi) = if delta > 0.0 {
+                                    (0.0, delta)
+                                } else {
+                                    (delta, 0.0)
+                                };
+                                let ai = di[0] * dx + di[1] * dy;
+                                let aj = dj[0] * dx + dj[1] * dy;
+                                delta - 0.5 * (ai.max(lo).min(hi) + aj.max(lo).min(hi))
                             };
                             let gj = grad[j];
                             let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
@@ -1067,6 +1127,7 @@ impl Simulation {
     /// not part of the solver's interface. The passes leave a consistent state behind.
     #[doc(hidden)]
     pub fn bench_pass(&mut self, pass: Pass) {
+        self.friction_radius_valid = false;
         match pass {
             Pass::Neighbours => self.prepare_neighbours(0.0),
             Pass::Density => self.compute_density(),
@@ -1143,21 +1204,28 @@ impl<'a> FrictionModel<'a> {
         }
     }
 
-    /// 1 / (1 + Δt g n² |v| / R^{4/3}), in (0, 1]: friction slows, never reverses.
+    /// R^{4/3}, R the hydraulic radius at this density (the depth in 2D), at least the
+    /// minimum friction depth.
     #[inline]
-    fn factor(&self, x: f64, y: f64, density: f64, vx: f64, vy: f64, dt: f64) -> f64 {
-        let n = self.manning.at(x, y);
-        if n == 0.0 {
-            return 1.0;
-        }
+    fn radius_power(&self, density: f64) -> f64 {
         let depth = density / self.density_per_depth;
         let radius = if self.dim == 1 {
             self.width * depth / (self.width + 2.0 * depth)
         } else {
             depth
         };
-        let radius = radius.max(self.min_depth);
-        1.0 / (1.0 + dt * GRAVITY * n * n * norm(vx, vy) / radius.powf(4.0 / 3.0))
+        radius.max(self.min_depth).powf(4.0 / 3.0)
+    }
+
+    /// 1 / (1 + Δt g n² |v| / R^{4/3}), in (0, 1]: friction slows, never reverses.
+    /// `radius_power` is R^{4/3} ([`Self::radius_power`]).
+    #[inline]
+    fn factor(&self, x: f64, y: f64, radius_power: f64, vx: f64, vy: f64, dt: f64) -> f64 {
+        let n = self.manning.at(x, y);
+        if n == 0.0 {
+            return 1.0;
+        }
+        1.0 / (1.0 + dt * GRAVITY * n * n * norm(vx, vy) / radius_power)
     }
 }
 
@@ -1183,13 +1251,15 @@ mod tests {
         for depth in [1e-6, 1e-3, 0.1, 10.0] {
             for speed in [0.0, 1e-3, 1.0, 50.0] {
                 for dt in [1e-4, 1.0, 1e3] {
-                    let s = f.factor(0.0, 0.0, depth * WATER_DENSITY, speed, 0.0, dt);
+                    let r = f.radius_power(depth * WATER_DENSITY);
+                    let s = f.factor(0.0, 0.0, r, speed, 0.0, dt);
                     assert!(s > 0.0 && s <= 1.0, "factor {s}");
                 }
             }
         }
         // Explicit friction would reverse this thin, fast sheet in one step; implicit brings it near rest.
-        let s = f.factor(0.0, 0.0, 1e-3 * WATER_DENSITY, 5.0, 0.0, 0.01);
+        let r = f.radius_power(1e-3 * WATER_DENSITY);
+        let s = f.factor(0.0, 0.0, r, 5.0, 0.0, 0.01);
         assert!(s * 5.0 < 0.5 && s > 0.0);
     }
 }
