@@ -1250,7 +1250,14 @@ mod tests {
         }
         // Explicit friction would reverse this thin, fast sheet in one step (Δt k |v| = 49);
         // backward Euler slows it to the root of v (1 + Δt k v) = 5 m/s, 0.665 m/s.
-        let s = f.factor(0.0, 0.0, f.radius_power(1e-3 * WATER_DENSITY), 5.0, 0.0, 0.01);
+        let s = f.factor(
+            0.0,
+            0.0,
+            f.radius_power(1e-3 * WATER_DENSITY),
+            5.0,
+            0.0,
+            0.01,
+        );
         let (v, dt_k) = (5.0 * s, 0.01 * GRAVITY * 0.01 / 1e-3_f64.powf(4.0 / 3.0));
         assert!((v * (1.0 + dt_k * v) - 5.0).abs() < 1e-12 && v < 0.7, "{v}");
     }
