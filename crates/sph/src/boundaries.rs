@@ -872,7 +872,8 @@ impl Simulation {
                         let mut seed = Seed::default();
                         for e in edge.iter_mut().flatten() {
                             let first = e.d - 0.5 * (e.spacing + e.buffer_spacing);
-                            if first >= 0.0 {
+                            let moving_in = e.vx * o.inward[0] + e.vy * o.inward[1] > 0.0;
+                            if first >= 0.0 && moving_in {
                                 let back = e.d - first;
                                 let (x, y) = (e.x - back * o.inward[0], e.y - back * o.inward[1]);
                                 seed.x.push(x);
