@@ -848,9 +848,11 @@ impl Simulation {
                             if gate_depth <= 0.0 {
                                 continue;
                             }
+                            // On the slot's line across the edge: the buffer's points keep
+                            // the slots' spacing along it whichever particle is nearest.
                             edge[slot] = Some(EdgeWater {
-                                x: self.x[i],
-                                y: self.y[i],
+                                x: p[0] + d * o.inward[0],
+                                y: p[1] + d * o.inward[1],
                                 d,
                                 mass: self.mass[i],
                                 vx: self.vx[i],
