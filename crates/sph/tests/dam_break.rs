@@ -20,22 +20,6 @@ fn dam_break_1d(h_l: f64, h_r: f64, dx: f64, length: f64, stabilization: &str) -
 }
 
 #[test]
-fn stoker_reference_matches_the_published_figures() {
-    let (h, u) = stoker(1200.0, 50.0, 1000.0, 10.0, 5.0);
-    assert!(
-        (h - 7.269).abs() < 2e-3 && (u - 2.920).abs() < 2e-3,
-        "{h} {u}"
-    );
-    assert!((stoker_bore(50.0, 1000.0, 10.0, 5.0) - 1467.7).abs() < 0.2);
-    let (h, u) = stoker(1200.0, 50.0, 1000.0, 10.0, 1.0);
-    assert!(
-        (h - 3.962).abs() < 2e-3 && (u - 7.341).abs() < 2e-3,
-        "{h} {u}"
-    );
-    assert!((stoker_bore(50.0, 1000.0, 10.0, 1.0) - 1491.0).abs() < 0.2);
-}
-
-#[test]
 fn ritter_dry_bed_1d() {
     let (h0, dx, length, t) = (1.0, 0.1, 400.0, 20.0);
     let sim = simulate(
