@@ -1,4 +1,4 @@
-//! `floodsph bench`: solver throughput on a 2D wet dam break against particle count and threads.
+//! `floodsph bench` (no subcommand): solver throughput on a 2D wet dam break against particle count and threads.
 //!
 //! Each configuration (particle count x thread count) sets the basin up afresh, runs a fixed
 //! number of steps, and repeats; the median wall time of the steps alone (set-up excluded) gives
@@ -13,7 +13,7 @@ use floodsph_sph::Simulation;
 use std::time::Instant;
 
 #[derive(clap::Args, Debug, Clone)]
-pub struct BenchArgs {
+pub struct ThroughputArgs {
     /// A smaller sweep that takes seconds (1e3 to 1e5 particles, 3 repetitions).
     #[arg(long)]
     pub quick: bool,
@@ -46,10 +46,7 @@ fn dam_break(particles: usize) -> String {
 
 /// A field of /proc/self/status in bytes.
 fn status_bytes(field: &str) -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with(field))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+    super::proc_status_bytes("/proc/self/status", field)
 }
 
 /// CPU time of the whole process (all threads, user + system), from /proc/self/stat, in
@@ -96,7 +93,7 @@ impl Row {
     }
 }
 
-pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
     let particles = if !args.particles.is_empty() {
         args.particles.clone()
     } else if args.quick {

@@ -1,0 +1,75 @@
+//! `floodsph bench suite`: a tiny case end to end (generated scenario, subprocess run, metric,
+//! table and plot written). No timing is asserted.
+
+use std::process::Command;
+
+#[test]
+fn quick_stoker_writes_a_table_with_a_finite_error_and_a_plot() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("docs");
+    let work = dir.path().join("work");
+    let status = Command::new(env!("CARGO_BIN_EXE_floodsph"))
+        .args(["bench", "suite", "--quick", "--only", "stoker_1d", "--out"])
+        .arg(&out)
+        .arg("--work")
+        .arg(&work)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let md = std::fs::read_to_string(out.join("speed-vs-error.md")).unwrap();
+    // The per-run rows of the case: the error is the last column.
+    let errors: Vec<f64> = md
+        .lines()
+        .filter(|l| l.starts_with("| current |"))
+        .map(|l| {
+            let cells: Vec<&str> = l.trim_matches('|').split('|').map(str::trim).collect();
+            cells.last().unwrap().parse::<f64>().unwrap()
+        })
+        .collect();
+    assert_eq!(errors.len(), 3, "{md}");
+    // L1 / h_l of a wet dam break at a few hundred particles: small but not zero.
+    assert!(
+        errors
+            .iter()
+            .all(|e| e.is_finite() && *e > 0.0 && *e < 0.05),
+        "{errors:?}"
+    );
+    assert!(md.contains("Observed order"), "{md}");
+    let svg = std::fs::read_to_string(out.join("speed-vs-error/stoker_1d.svg")).unwrap();
+    assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(200)]);
+}
+
+#[test]
+fn an_unknown_case_is_refused_with_the_names() {
+    let out = Command::new(env!("CARGO_BIN_EXE_floodsph"))
+        .args(["bench", "suite", "--only", "nope"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("nope") && err.contains("ritter_1d"), "{err}");
+}
+
+#[test]
+fn the_throughput_sweep_keeps_its_flags() {
+    let out = Command::new(env!("CARGO_BIN_EXE_floodsph"))
+        .args([
+            "bench",
+            "--particles",
+            "400",
+            "--threads",
+            "1",
+            "--steps",
+            "2",
+            "--repeats",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("| 1 | 400 | 2 |"));
+}
