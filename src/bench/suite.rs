@@ -174,8 +174,8 @@ const CASES: &[Case] = &[
         reference: Reference::Exact(m1_1d_error),
         scenario: m1_1d_scenario,
         quick: &[200.0],
-        default: &[200.0, 100.0, 50.0, 25.0],
-        full: &[],
+        default: &[200.0, 100.0, 50.0],
+        full: &[25.0],
         closed: false,
     },
     Case {
@@ -186,8 +186,8 @@ const CASES: &[Case] = &[
         reference: Reference::Exact(m2_1d_error),
         scenario: m2_1d_scenario,
         quick: &[],
-        default: &[200.0, 100.0, 50.0, 25.0],
-        full: &[],
+        default: &[200.0, 100.0, 50.0],
+        full: &[25.0],
         closed: false,
     },
     Case {
