@@ -119,6 +119,18 @@ const CASES: &[Case] = &[
         closed: true,
     },
     Case {
+        name: "stoker_2d",
+        title: "Dam break on a wet bed (Stoker) in a 2D channel 100 x 1 m, depth ratio 0.5",
+        metric: "L1 depth / h_l along the centre line at t = 5 s",
+        reference_text: "Stoker's exact solution; h_l = 1 m, h_r = 0.5 m, dam at 50 m, 200 gauges on y = 0.5 m at the midpoints of [x0 − c_l t, bore + 5 m]",
+        reference: Reference::Exact(stoker_2d_error),
+        scenario: stoker_2d_scenario,
+        quick: &[],
+        default: &[0.2, 0.1, 0.05],
+        full: &[],
+        closed: true,
+    },
+    Case {
         name: "lake_at_rest_1d",
         title: "Lake at rest over a hump, 1D (scenarios/lake_at_rest_hump_1d.json)",
         metric: "max |v| (m/s) at 39 gauges over 40 output times, 20 s",
@@ -234,8 +246,8 @@ const CASES: &[Case] = &[
         reference: Reference::Finest(max_final_depth_difference),
         scenario: ea2_scenario,
         quick: &[],
-        default: &[160.0, 80.0],
-        full: &[40.0, 20.0, 10.0],
+        default: &[160.0, 80.0, 40.0],
+        full: &[20.0, 10.0],
         closed: false,
     },
 ];
@@ -362,6 +374,46 @@ fn stoker_scenario(dx: f64, _: &Path) -> anyhow::Result<Value> {
 
 fn stoker_error(scenario: &Scenario, gauges: &[GaugeSeries]) -> f64 {
     let (h_l, h_r, length, t) = STOKER;
+    l1_depth_error(&gauge_xs(scenario), gauges, |x| {
+        stoker(x, t, length / 2.0, h_l, h_r).0
+    }) / h_l
+}
+
+const STOKER_2D: (f64, f64, f64, f64) = (1.0, 0.5, 100.0, 5.0); // h_l, h_r, length, t
+
+fn stoker_2d_window() -> (f64, f64) {
+    let (h_l, h_r, length, t) = STOKER_2D;
+    let x0 = length / 2.0;
+    (
+        x0 - (GRAVITY * h_l).sqrt() * t,
+        stoker_bore(t, x0, h_l, h_r) + 5.0,
+    )
+}
+
+fn stoker_2d_scenario(dx: f64, _: &Path) -> anyhow::Result<Value> {
+    let (h_l, h_r, length, t) = STOKER_2D;
+    let (a, b) = stoker_2d_window();
+    let x0 = length / 2.0;
+    let gauges: Vec<Value> = midpoints(a, b, 200)
+        .iter()
+        .enumerate()
+        .map(|(k, &x)| json!({ "name": format!("g{k:03}"), "x": x, "y": 0.5 }))
+        .collect();
+    Ok(json!({
+        "version": 1, "dimensions": 2, "duration_s": t,
+        "name": format!("Stoker in a 2D channel 1 m wide, {dx} m spacing (floodsph bench suite)"),
+        "terrain": { "plane": { "extent": [0.0, 0.0, length, 1.0], "z0": 0.0 } },
+        "manning": 0.0,
+        "initial_water": [ { "box": [0.0, 0.0, x0, 1.0], "depth": h_l },
+                           { "box": [x0, 0.0, length, 1.0], "depth": h_r } ],
+        "gauges": gauges,
+        "output": { "interval_s": t },
+        "numerics": { "particle_spacing_m": dx }
+    }))
+}
+
+fn stoker_2d_error(scenario: &Scenario, gauges: &[GaugeSeries]) -> f64 {
+    let (h_l, h_r, length, t) = STOKER_2D;
     l1_depth_error(&gauge_xs(scenario), gauges, |x| {
         stoker(x, t, length / 2.0, h_l, h_r).0
     }) / h_l
