@@ -6,8 +6,8 @@
 //! subprocess `BIN run FILE --out DIR --threads N --quiet` of this very binary, and optionally of
 //! a baseline binary (`--baseline-bin`, for the closed-domain cases an early version can run),
 //! so that both are measured the same way: wall time, steps and particle-steps/s from the run's
-//! summary.json (the solver's own clock, set-up included, files excluded), CPU time and peak
-//! resident set from wait4(2), the error from its gauges.csv.
+//! summary.json (the solver's own clock, set-up included, files excluded), CPU time from
+//! wait4(2), peak resident set from the child's VmHWM, the error from its gauges.csv.
 
 use super::bump_exact::{self, BumpFlow};
 use super::metrics::{
@@ -697,8 +697,10 @@ struct Usage {
     peak_rss_bytes: Option<u64>,
 }
 
-/// Reap `child` with wait4(2): its exit status, CPU time and peak resident set (ru_maxrss, kB
-/// on Linux), exactly, with no polling.
+/// Reap `child` with wait4(2): its exit status and CPU time. The peak resident set is the
+/// child's own VmHWM, read from /proc/PID/status every 10 ms while it runs (the last reading
+/// before it exits): wait4's ru_maxrss cannot be used, Linux carries the parent's peak over
+/// into it at exec, so it reported the suite's own growing footprint.
 fn wait_with_usage(
     child: &mut std::process::Child,
     timeout_s: Option<f64>,
@@ -706,6 +708,8 @@ fn wait_with_usage(
     let pid = child.id() as libc::pid_t;
     let started = Instant::now();
     let mut killed = false;
+    let status_file = format!("/proc/{pid}/status");
+    let mut peak_rss_bytes = None;
     let mut status: libc::c_int = 0;
     // SAFETY: rusage is plain data that wait4 fills; status is a valid out-pointer; the pid is
     // our own child, not yet reaped (std's Child is not waited on anywhere else).
@@ -716,6 +720,9 @@ fn wait_with_usage(
             continue;
         }
         if r == 0 {
+            if let Some(b) = super::proc_status_bytes(&status_file, "VmHWM:") {
+                peak_rss_bytes = Some(b);
+            }
             if !killed && timeout_s.is_some_and(|t| started.elapsed().as_secs_f64() > t) {
                 // Our own child, by its pid (std's kill sends SIGKILL to exactly that process).
                 child.kill()?;
@@ -740,7 +747,7 @@ fn wait_with_usage(
             -libc::WTERMSIG(status)
         },
         cpu_s: secs(usage.ru_utime) + secs(usage.ru_stime),
-        peak_rss_bytes: (usage.ru_maxrss > 0).then(|| usage.ru_maxrss as u64 * 1024),
+        peak_rss_bytes,
     })
 }
 
@@ -1146,8 +1153,8 @@ For each case and particle spacing the suite writes a scenario file (generated, 
 `--baseline-bin`, of an earlier binary on the same file (closed-domain cases only: the first \
 landed version refuses open boundaries). Both are measured the same way: wall time, steps and \
 particle-steps/s from the run's summary.json (the solver's own clock: set-up and stepping, \
-no file writing; with `--repeats N` the median of N runs), CPU time and peak memory (peak \
-resident set of the whole process) from wait4(2), the error from its gauges.csv with the metric \
+no file writing; with `--repeats N` the median of N runs), CPU time from wait4(2), peak memory \
+(the child's VmHWM, its peak resident set, polled every 10 ms), the error from its gauges.csv with the metric \
 named per case. The reference is an exact solution where there is one (Ritter, Stoker, water \
 at rest, Bernoulli and Rankine–Hugoniot over the bump, the GVF profile of M1/M2) and otherwise \
 the finest run of the sweep (EA tests 2 and 3), which then has no error of its own and is not \
