@@ -1015,6 +1015,12 @@ fn markdown(
     if args.threads != 1 {
         command += &format!(" --threads {}", args.threads);
     }
+    if args.repeats > 1 {
+        command += &format!(" --repeats {}", args.repeats);
+    }
+    if let Some(t) = args.timeout_s {
+        command += &format!(" --timeout-s {t}");
+    }
     if args.baseline_bin.is_some() {
         command += &format!(
             " --baseline-bin BIN --baseline-label {}",
@@ -1194,8 +1200,11 @@ fn plot_front(path: &Path, r: &CaseResult, args: &SuiteArgs) -> anyhow::Result<(
         (x0, x1, y0, y1) = (0.1, 1.0, 0.1, 1.0);
     }
     // Pad a factor around the data on both log axes.
-    let (x0, x1) = (x0 / 1.5, x1 * 1.5);
-    let (y0, y1) = (y0 / 1.5, y1 * 1.5);
+    // Log–log on linear axes of log10 values (plotters' log axes label only whole decades,
+    // and a front often spans less than one): pad a factor 1.5 around the data.
+    let pad = 1.5f64.log10();
+    let (x0, x1) = (x0.log10() - pad, x1.log10() + pad);
+    let (y0, y1) = (y0.log10() - pad, y1.log10() + pad);
     let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
     let err = |e: &dyn std::fmt::Display| anyhow::anyhow!("drawing {}: {e}", path.display());
     root.fill(&WHITE).map_err(|e| err(&e))?;
@@ -1204,19 +1213,21 @@ fn plot_front(path: &Path, r: &CaseResult, args: &SuiteArgs) -> anyhow::Result<(
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| err(&e))?;
     ch.configure_mesh()
         .x_desc("wall time (s)")
         .y_desc(r.case.metric)
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .x_label_formatter(&|v| format!("{v:.2}"))
+        .x_labels(8)
+        .y_labels(8)
+        .y_label_formatter(&|v| format!("{:.1e}", 10f64.powf(*v)))
+        .x_label_formatter(&|v| format!("{:.3}", 10f64.powf(*v)))
         .draw()
         .map_err(|e| err(&e))?;
     for (k, (label, pts)) in fronts.into_iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         ch.draw_series(LineSeries::new(
-            pts.iter().map(|p| (p.0, p.1)),
+            pts.iter().map(|p| (p.0.log10(), p.1.log10())),
             color.stroke_width(2),
         ))
         .map_err(|e| err(&e))?
@@ -1224,13 +1235,13 @@ fn plot_front(path: &Path, r: &CaseResult, args: &SuiteArgs) -> anyhow::Result<(
         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         ch.draw_series(
             pts.iter()
-                .map(|p| Circle::new((p.0, p.1), 4, color.filled())),
+                .map(|p| Circle::new((p.0.log10(), p.1.log10()), 4, color.filled())),
         )
         .map_err(|e| err(&e))?;
         ch.draw_series(pts.iter().map(|p| {
             Text::new(
                 format!("{} m", p.2),
-                (p.0, p.1),
+                (p.0.log10(), p.1.log10()),
                 ("sans-serif", 12).into_font().color(&BLACK),
             )
         }))
