@@ -1,7 +1,6 @@
 //! `floodsph bench`: the solver's throughput sweep ([`throughput`], no subcommand) and the
 //! speed-against-error suite of reference cases (`floodsph bench suite`, [`suite`]).
 
-mod bump_exact;
 mod metrics;
 mod suite;
 mod throughput;

@@ -9,12 +9,12 @@
 //! summary.json (the solver's own clock, set-up included, files excluded), CPU time from
 //! wait4(2), peak resident set from the child's VmHWM, the error from its gauges.csv.
 
-use super::bump_exact::{self, BumpFlow};
 use super::metrics::{
     convergence_order, l1_depth_error, max_final_depth_difference, max_speed, read_gauges_csv,
     speedup_at_equal_error,
 };
 use anyhow::{bail, Context};
+use floodsph_cases::bump::{self, BumpFlow};
 use floodsph_cases::dam_break::{ritter_depth, stoker, stoker_bore};
 use floodsph_cases::GRAVITY;
 use floodsph_results::GaugeSeries;
@@ -458,38 +458,47 @@ fn lake_error(_: &Scenario, gauges: &[GaugeSeries]) -> f64 {
     max_speed(gauges)
 }
 
-const BUMP_SUBCRITICAL: BumpFlow = BumpFlow::Subcritical {
+/// A bump case: the discharge per unit width and the depth held at the outlet (None: a free
+/// outflow), whose exact steady state is `floodsph_cases::bump`'s.
+#[derive(Debug, Clone, Copy)]
+struct BumpCase {
+    q: f64,
+    downstream_depth_m: Option<f64>,
+}
+
+impl BumpCase {
+    fn exact(&self) -> BumpFlow {
+        BumpFlow::new(self.q, self.downstream_depth_m).expect("the suite's bump cases are valid")
+    }
+}
+
+const BUMP_SUBCRITICAL: BumpCase = BumpCase {
     q: 4.42,
-    downstream_depth_m: 2.0,
+    downstream_depth_m: Some(2.0),
 };
-const BUMP_TRANSCRITICAL: BumpFlow = BumpFlow::Transcritical { q: 1.53 };
-const BUMP_JUMP: BumpFlow = BumpFlow::Jump {
+const BUMP_TRANSCRITICAL: BumpCase = BumpCase {
+    q: 1.53,
+    downstream_depth_m: None,
+};
+const BUMP_JUMP: BumpCase = BumpCase {
     q: 0.18,
-    downstream_depth_m: 0.33,
+    downstream_depth_m: Some(0.33),
 };
 
-fn bump_scenario(flow: BumpFlow, dx: f64) -> Value {
-    let q = flow.q();
+fn bump_scenario(case: BumpCase, dx: f64) -> Value {
+    let (q, flow) = (case.q, case.exact());
     // The bed: flat, and the parabola sampled every 2 cm (a piecewise-linear profile).
     let mut xs = vec![0.0];
     xs.extend((0..=200).map(|k| 8.0 + 0.02 * k as f64));
-    xs.push(bump_exact::LENGTH_M);
-    let zs: Vec<f64> = xs.iter().map(|&x| bump_exact::bed(x)).collect();
-    let upstream = flow.depth(0.0);
-    let outlet = match flow {
-        BumpFlow::Subcritical {
-            downstream_depth_m, ..
-        }
-        | BumpFlow::Jump {
-            downstream_depth_m, ..
-        } => {
-            json!({ "type": "level", "x": bump_exact::LENGTH_M, "level": [[0.0, downstream_depth_m]] })
-        }
-        BumpFlow::Transcritical { .. } => json!({ "type": "free", "x": bump_exact::LENGTH_M }),
-    };
-    let start_level = match flow {
-        BumpFlow::Transcritical { .. } => upstream,
-        _ => flow.depth(bump_exact::LENGTH_M),
+    xs.push(bump::LENGTH_M);
+    let zs: Vec<f64> = xs.iter().map(|&x| bump::bed_z(x)).collect();
+    let upstream = flow.depth_at(0.0);
+    let (outlet, start_level) = match case.downstream_depth_m {
+        Some(depth) => (
+            json!({ "type": "level", "x": bump::LENGTH_M, "level": [[0.0, depth]] }),
+            flow.depth_at(bump::LENGTH_M),
+        ),
+        None => (json!({ "type": "free", "x": bump::LENGTH_M }), upstream),
     };
     json!({
         "version": 1, "dimensions": 1, "duration_s": 200.0,
@@ -497,7 +506,7 @@ fn bump_scenario(flow: BumpFlow, dx: f64) -> Value {
         "terrain": { "profile": { "x": xs, "z": zs } },
         "channel": { "width_m": 1.0 },
         "manning": 0.0,
-        "initial_water": [ { "box": [0.0, bump_exact::LENGTH_M], "level": start_level } ],
+        "initial_water": [ { "box": [0.0, bump::LENGTH_M], "level": start_level } ],
         "boundaries": [
             { "type": "inflow", "x": 0.0, "discharge": [[0.0, q]], "velocity_m_s": q / upstream },
             outlet
@@ -509,7 +518,8 @@ fn bump_scenario(flow: BumpFlow, dx: f64) -> Value {
     })
 }
 
-fn bump_error(flow: BumpFlow, scenario: &Scenario, gauges: &[GaugeSeries]) -> f64 {
+fn bump_error(case: BumpCase, scenario: &Scenario, gauges: &[GaugeSeries]) -> f64 {
+    let flow = case.exact();
     let xs = gauge_xs(scenario);
     let inside: Vec<usize> = (0..xs.len())
         .filter(|&k| xs[k] >= 1.0 && xs[k] <= 24.0)
@@ -519,8 +529,8 @@ fn bump_error(flow: BumpFlow, scenario: &Scenario, gauges: &[GaugeSeries]) -> f6
         .iter()
         .filter_map(|&k| gauges.get(k).cloned())
         .collect();
-    let mean_exact = sel_x.iter().map(|&x| flow.depth(x)).sum::<f64>() / sel_x.len() as f64;
-    l1_depth_error(&sel_x, &sel_g, |x| flow.depth(x)) / mean_exact
+    let mean_exact = sel_x.iter().map(|&x| flow.depth_at(x)).sum::<f64>() / sel_x.len() as f64;
+    l1_depth_error(&sel_x, &sel_g, |x| flow.depth_at(x)) / mean_exact
 }
 
 fn bump_subcritical_scenario(dx: f64, _: &Path) -> anyhow::Result<Value> {
