@@ -30,6 +30,17 @@ const DENSITY_MAX_ITERATIONS: usize = 30;
 const OMEGA_RANGE: (f64, f64) = (0.5, 2.0);
 /// Artificial-viscosity coefficient α_v.
 const ARTIFICIAL_VISCOSITY: f64 = 2.0;
+/// A particle's smoothing length may not fall below this fraction of the smallest h among the
+/// much heavier neighbours whose support covers it (see `update_smoothing_floor`).
+const SMOOTHING_FLOOR_FRACTION: f64 = 0.5;
+/// "Much heavier": more than this multiple of the particle's mass. A film particle swept into
+/// a bore (a 1e-6 m sheet meeting 1 m of water) takes the bore's density, and its h =
+/// (h^D ρ)/ρ, tied to its own mass, would shrink with the mass ratio (1D: h ∝ m/ρ), and the
+/// time step with it. Below this ratio the particles' own h is left alone: among particles
+/// of comparable mass (the lattice of any one water region, or regions within a factor 200
+/// of each other: a Stoker bore onto a tenth of the depth) the floor never applies, and
+/// they keep the variable-h formulation exactly.
+const HEAVY_NEIGHBOUR_MASS_RATIO: f64 = 200.0;
 
 /// Physical and numerical constants of a run.
 #[derive(Debug, Clone)]
@@ -76,6 +87,9 @@ pub struct Simulation {
     /// h^D ρ of each fluid particle, constant in time: h = (constant / ρ)^(1/D), so h follows
     /// the density from its initial value h0 = smoothing_ratio x spacing.
     smoothing_constant: Vec<f64>,
+    /// Lower bound on each fluid particle's h for the next density pass, set by its much
+    /// heavier neighbours at the end of the last step (0: none; see `update_smoothing_floor`).
+    smoothing_floor: Vec<f64>,
     pub(crate) pressure: Vec<f64>,
     /// Signal speed c + |u| of each point, for the stabilisation.
     signal_speed: Vec<f64>,
@@ -166,6 +180,7 @@ impl Simulation {
                 .iter()
                 .map(|rho| h0.powi(dim as i32) * rho)
                 .collect(),
+            smoothing_floor: vec![0.0; n],
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
@@ -402,6 +417,57 @@ impl Simulation {
         self.compute_density();
         self.compute_velocity_gradients();
         self.compute_forces();
+        self.update_smoothing_floor();
+    }
+
+    /// The floor of each fluid particle's h for the next step: [`SMOOTHING_FLOOR_FRACTION`] of
+    /// the smallest h_j among the neighbours j whose support covers it (r_ij < 2 h_j) and
+    /// whose mass exceeds [`HEAVY_NEIGHBOUR_MASS_RATIO`] times its own; 0 (no floor) without
+    /// such a neighbour. Only strictly heavier particles set a floor, so floors cannot feed
+    /// back on each other (no ratchet between light particles). Computed after the forces,
+    /// while the lists, the masses and the smoothing lengths of this step agree (the open
+    /// boundaries may add or remove particles before the next one). A gather over each
+    /// particle's list, skipped when no two points' masses are that far apart.
+    #[inline(never)]
+    fn update_smoothing_floor(&mut self) {
+        let n = self.n;
+        let total = self.x.len();
+        self.smoothing_floor.resize(n, 0.0);
+        let (lightest, heaviest) = self.mass[..total]
+            .par_iter()
+            .map(|&m| (m, m))
+            .reduce(|| (f64::INFINITY, 0.0), |a, b| (a.0.min(b.0), a.1.max(b.1)));
+        if heaviest <= HEAVY_NEIGHBOUR_MASS_RATIO * lightest {
+            self.smoothing_floor[..n].fill(0.0);
+            return;
+        }
+        let (x, y, mass, h, lists) = (
+            &self.x[..total],
+            &self.y[..total],
+            &self.mass[..total],
+            &self.smoothing_length[..total],
+            &self.lists,
+        );
+        let h_max = self.params.max_smoothing_length;
+        self.smoothing_floor[..n]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, floor)| {
+                let (xi, yi) = (x[i], y[i]);
+                let heavy = HEAVY_NEIGHBOUR_MASS_RATIO * mass[i];
+                let mut h_min = f64::INFINITY;
+                for &j in lists.of(i) {
+                    let j = j as usize;
+                    if mass[j] > heavy && h[j] < h_min && norm(xi - x[j], yi - y[j]) < 2.0 * h[j] {
+                        h_min = h[j];
+                    }
+                }
+                *floor = if h_min.is_finite() {
+                    (SMOOTHING_FLOOR_FRACTION * h_min).min(h_max)
+                } else {
+                    0.0
+                };
+            });
     }
 
     /// Predict smoothing lengths from continuity, sort the particles along the cells, add the
@@ -413,17 +479,20 @@ impl Simulation {
         let h_max = p.max_smoothing_length;
         self.search_radius.truncate(n);
         self.search_radius.resize(n, 0.0);
-        let (drho_dt, constant, current_h) = (
+        let (drho_dt, constant, current_h, floor) = (
             &self.drho_dt,
             &self.smoothing_constant,
             &self.smoothing_length,
+            &self.smoothing_floor,
         );
         (&mut self.density[..n], &mut self.search_radius[..n])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (rho, radius))| {
                 let predicted = (*rho + dt * drho_dt[i]).clamp(0.5 * *rho, 2.0 * *rho);
-                let h = smoothing_length_of(p, constant[i], predicted).max(current_h[i]);
+                let h = smoothing_length_of(p, constant[i], predicted)
+                    .max(current_h[i])
+                    .max(floor[i]);
                 *radius = 2.0 * (SEARCH_MARGIN * h).min(h_max);
                 // Warm start for Newton–Raphson.
                 *rho = predicted;
@@ -475,7 +544,7 @@ impl Simulation {
     /// appends or removes particles goes through this list; the other per-particle arrays
     /// (pressure, velocity gradients, bed samples, signal speeds) are recomputed every step and
     /// resized to `n` by `permute`.
-    pub(crate) fn carried_arrays(&mut self) -> ([&mut Vec<f64>; 14], &mut Vec<u32>) {
+    pub(crate) fn carried_arrays(&mut self) -> ([&mut Vec<f64>; 15], &mut Vec<u32>) {
         (
             [
                 &mut self.x,
@@ -488,6 +557,7 @@ impl Simulation {
                 &mut self.density,
                 &mut self.smoothing_length,
                 &mut self.smoothing_constant,
+                &mut self.smoothing_floor,
                 &mut self.search_radius,
                 &mut self.ax,
                 &mut self.ay,
@@ -553,6 +623,7 @@ impl Simulation {
         retain(&mut self.density, keep);
         retain(&mut self.smoothing_length, keep);
         retain(&mut self.smoothing_constant, keep);
+        retain(&mut self.smoothing_floor, keep);
         retain(&mut self.pressure, keep);
         retain(&mut self.velocity_gradient, keep);
         retain(&mut self.search_radius, keep);
@@ -586,6 +657,7 @@ impl Simulation {
             self.smoothing_length
                 .push(smoothing_length_of(&self.params, constant, rho));
             self.smoothing_constant.push(constant);
+            self.smoothing_floor.push(0.0);
             self.pressure.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius.push(0.0);
@@ -725,7 +797,7 @@ impl Simulation {
             &self.lists,
             &self.search_radius,
         );
-        let constant = &self.smoothing_constant;
+        let (constant, floor) = (&self.smoothing_constant, &self.smoothing_floor);
         let g = GRAVITY;
         let density_per_depth = p.density_per_depth;
         (
@@ -737,6 +809,8 @@ impl Simulation {
             .enumerate()
             .for_each(|(i, (rho_out, h_out, pressure_out))| {
                 let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                // The search radius covers the floor (`prepare_neighbours`).
+                let h_floor = floor[i].min(h_limit);
                 let reach = 2.0 * h_limit;
                 let (xi, yi) = (x[i], y[i]);
                 PAIRS.with_borrow_mut(|pairs| {
@@ -753,7 +827,9 @@ impl Simulation {
                     let (mut sum, mut alpha);
                     let mut iterations = 0;
                     loop {
-                        h = smoothing_length_of(p, constant[i], rho).min(h_limit);
+                        h = smoothing_length_of(p, constant[i], rho)
+                            .min(h_limit)
+                            .max(h_floor);
                         let at = kernel.at(h);
                         (sum, alpha) = (0.0, 0.0);
                         // Beyond the support W and ∂W/∂r are zero: no test per pair.
@@ -766,6 +842,7 @@ impl Simulation {
                         let residual = rho - sum;
                         if residual.abs() <= DENSITY_TOLERANCE * rho
                             || h >= h_limit
+                            || h <= h_floor
                             || iterations == DENSITY_MAX_ITERATIONS
                         {
                             break;
@@ -778,8 +855,9 @@ impl Simulation {
                         };
                         rho = next.clamp(0.5 * rho, 2.0 * rho);
                     }
-                    // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at its limit.
-                    let omega = if h >= h_limit {
+                    // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at a limit (it
+                    // then does not follow the particle's density).
+                    let omega = if h >= h_limit || h <= h_floor {
                         1.0
                     } else {
                         (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)

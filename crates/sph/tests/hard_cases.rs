@@ -112,15 +112,16 @@ fn dam_break_onto_a_dry_bed_front_position() {
 /// Almost dry: 1e-6 of the upstream depth downstream. The tiny particles must not blow up:
 /// no NaN, no collapse of the step, no speed above Ritter's front speed 2 √(g h0) + 25 %.
 ///
-/// The step's smallest value falls with the depth ratio (same case, 5 s): 1e-1: 0.15 of the
-/// first step, 3,500 steps; 1e-2: 2.6e-2, 17,000 steps; 1e-3: 5.1e-3, 58,000 steps (the dry
-/// bed takes 667); 1e-4 and below: below 1e-3 within 0.07 s. A light particle swept into
-/// the bore takes the bore's density in its kernel sum, and its smoothing length, tied to its
-/// own mass (h^D ρ constant), shrinks with the mass ratio.
+/// A light particle swept into the bore takes the bore's density in its kernel sum, and its
+/// smoothing length, tied to its own mass (h^D ρ constant), shrank with the mass ratio: the
+/// step collapsed (below 1e-3 of the first within 0.07 s for depth ratios of 1e-4 and below;
+/// 5.1e-3 and 58,000 steps at 1e-3). Its h is now floored at half the smallest h of the much
+/// heavier neighbours covering it (crates/sph sim.rs, `update_smoothing_floor`). The step's
+/// smallest value against the depth ratio (same case, 5 s; the dry bed takes 667 steps):
+/// 1e-1: 0.15 of the first step, 3,496 steps; 1e-2 (outside the floor's mass ratio, 200):
+/// 2.6e-2, 17,121 steps; 1e-3: 0.51, 671 steps; 1e-4: 0.64; 1e-6: 0.68; 1e-9 and 1e-12: 0.69,
+/// 671 steps each, L1/h0 against Ritter 2.0e-3.
 #[test]
-#[ignore = "reached: the time step collapses at t = 0.069 s (2.4e-6 s, 3e-4 of the first): a 1e-6 m particle \
-            (mass 5e-5 kg) swept into the bore takes the bore's density, and its h = h0 rho0/rho falls \
-            to 2.9e-6 m"]
 fn dam_break_onto_an_almost_dry_bed() {
     let (length, x0, h0, dx, t) = (100.0, 40.0, 1.0, 0.05, 5.0);
     let mut w = Watched::new(&dam_break_1d(length, x0, h0, 1e-6 * h0, 0.0, dx), 1);
@@ -154,6 +155,27 @@ fn dam_break_onto_an_almost_dry_bed() {
         2.0 * c0
     );
     assert!(err <= 0.01, "L1 {err}");
+}
+
+/// The floored film particles keep the run independent of the thread count: the almost-dry
+/// dam break to 1 s on 1 and 2 threads, every particle bit for bit.
+#[test]
+fn almost_dry_bed_does_not_depend_on_the_thread_count() {
+    let json = dam_break_1d(100.0, 40.0, 1.0, 1e-6, 0.0, 0.05);
+    let run = |threads| {
+        let mut w = Watched::new(&json, threads);
+        w.advance_to(1.0);
+        w.sim
+            .snapshot()
+            .iter()
+            .map(|p| {
+                [p.x, p.vx, p.depth, p.mass, p.smoothing_length]
+                    .map(f64::to_bits)
+                    .to_vec()
+            })
+            .collect::<Vec<_>>()
+    };
+    assert!(run(1) == run(2), "1 and 2 threads differ");
 }
 
 /// Down a 10 % slope, frictionless: supercritical, the front runs away ever faster; the
