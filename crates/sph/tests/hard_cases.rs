@@ -99,14 +99,62 @@ fn dam_break_onto_a_dry_bed() {
     );
 }
 
-/// The front (the farthest particle) within 5 % of the distance Ritter's front runs. The
-/// thinnest particles at the tip carry depth smoothed over 2 h and the exact tip has none:
-/// SPH's tip lags.
+/// The front (the farthest particle) within 5 % of the distance Ritter's front runs.
+///
+/// Out of reach at any practical spacing, and not for the solver's sake: the farthest particle
+/// is a fluid element with half a particle's mass m/2 = ρw h0 Δx/2 ahead of its centre, and in
+/// Ritter's fan the mass ahead of ξ = (x − x0)/t is ρw t (2 c0 − ξ)³ / (27 g), so the exact
+/// position of that very element lags the tip by s t with s = (27 g h0 Δx / (2 t))^(1/3): 17.5 %
+/// of 2 c0 t here, against the 18.5 % reached (the solver's own share, 1 %, is asserted in
+/// [`dam_break_onto_a_dry_bed_leading_particle_on_its_exact_path`]). The lag depends on Δx/t
+/// alone and falls as its cube root (measured at 10, 5 and 2.5 cm, 1 to 5 s: 39.4 % at Δx/t =
+/// 0.1 m/s, 31.3 % at 0.05, 24.9 % at 0.025, 19.9 % at 0.0125, 18.5 % at 0.01, 15.6 % at
+/// 0.005); 5 % needs Δx ≈ 1.2 mm at 5 s.
 #[test]
-#[ignore = "reached: the front lags Ritter's by 18.5 % of 2 c0 t at 5 cm spacing (65.5 m vs 71.3 m at 5 s); bound 5 %"]
+#[ignore = "reached: the farthest particle lags Ritter's tip by 18.5 % of 2 c0 t at 5 cm spacing (65.5 m vs \
+            71.3 m at 5 s); bound 5 %. The exact path of that fluid element (half a particle's mass ahead of \
+            it) lags by 17.5 %: 5 % needs 1.2 mm spacing"]
 fn dam_break_onto_a_dry_bed_front_position() {
     let r = dry_dam_break();
     assert!(r.lag.abs() <= 0.05, "front lag {}", r.lag);
+}
+
+/// The farthest particle against the exact path of the fluid element it carries (the one with
+/// half a particle's mass ahead of it: x0 + (2 c0 − s) t, s = (27 g M / (ρw t))^(1/3) with M
+/// that half mass per unit width, see above), at every second from 1 s to 5 s: within 2 % of
+/// 2 c0 t. (Reached at 5 cm: at most 1.36 %, at 1 s; 1.01 % at 5 s. At 2.5 cm the tip
+/// particles' h reaches its cap, 25 h0, from 2 s on, and the error grows to 1.64 % at 5 s.)
+#[test]
+fn dam_break_onto_a_dry_bed_leading_particle_on_its_exact_path() {
+    let (length, x0, h0, dx) = (100.0, 40.0, 1.0, 0.05);
+    let mut w = Watched::new(&dam_break_1d(length, x0, h0, 0.0, 0.0, dx), 1);
+    let c0 = (G * h0).sqrt();
+    let mut worst = 0.0f64;
+    for t in [1.0, 2.0, 3.0, 4.0, 5.0] {
+        w.advance_to(t);
+        let snap = w.sim.snapshot();
+        let lead = snap
+            .iter()
+            .max_by(|a, b| a.x.total_cmp(&b.x))
+            .expect("particles");
+        let half_mass = 0.5 * lead.mass / floodsph_sph::WATER_DENSITY;
+        let s = (27.0 * G * half_mass / t).cbrt();
+        let exact = x0 + (2.0 * c0 - s) * t;
+        let err = (lead.x - exact) / (2.0 * c0 * t);
+        println!(
+            "dry dam break at {t} s: leading particle {:.3} m, its exact path {exact:.3} m, Ritter's tip {:.3} m; \
+             off by {:.2} % of 2 c0 t",
+            lead.x,
+            x0 + 2.0 * c0 * t,
+            100.0 * err
+        );
+        worst = worst.max(err.abs());
+    }
+    println!("{}", w.summary());
+    assert!(
+        worst <= 0.02,
+        "leading particle off its exact path by {worst} of 2 c0 t"
+    );
 }
 
 /// Almost dry: 1e-6 of the upstream depth downstream. The tiny particles must not blow up:
