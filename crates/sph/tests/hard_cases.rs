@@ -99,28 +99,77 @@ fn dam_break_onto_a_dry_bed() {
     );
 }
 
-/// The front (the farthest particle) within 5 % of the distance Ritter's front runs. The
-/// thinnest particles at the tip carry depth smoothed over 2 h and the exact tip has none:
-/// SPH's tip lags.
+/// The front (the farthest particle) within 5 % of the distance Ritter's front runs.
+///
+/// Out of reach at any practical spacing, and not for the solver's sake: the farthest particle
+/// is a fluid element with half a particle's mass m/2 = ρw h0 Δx/2 ahead of its centre, and in
+/// Ritter's fan the mass ahead of ξ = (x − x0)/t is ρw t (2 c0 − ξ)³ / (27 g), so the exact
+/// position of that very element lags the tip by s t with s = (27 g h0 Δx / (2 t))^(1/3): 17.5 %
+/// of 2 c0 t here, against the 18.5 % reached (the solver's own share, 1 %, is asserted in
+/// [`dam_break_onto_a_dry_bed_leading_particle_on_its_exact_path`]). The lag depends on Δx/t
+/// alone and falls as its cube root (measured at 10, 5 and 2.5 cm, 1 to 5 s: 39.4 % at Δx/t =
+/// 0.1 m/s, 31.3 % at 0.05, 24.9 % at 0.025, 19.9 % at 0.0125, 18.5 % at 0.01, 15.6 % at
+/// 0.005); 5 % needs Δx ≈ 1.2 mm at 5 s.
 #[test]
-#[ignore = "reached: the front lags Ritter's by 18.5 % of 2 c0 t at 5 cm spacing (65.5 m vs 71.3 m at 5 s); bound 5 %"]
+#[ignore = "reached: the farthest particle lags Ritter's tip by 18.5 % of 2 c0 t at 5 cm spacing (65.5 m vs \
+            71.3 m at 5 s); bound 5 %. The exact path of that fluid element (half a particle's mass ahead of \
+            it) lags by 17.5 %: 5 % needs 1.2 mm spacing"]
 fn dam_break_onto_a_dry_bed_front_position() {
     let r = dry_dam_break();
     assert!(r.lag.abs() <= 0.05, "front lag {}", r.lag);
 }
 
+/// The farthest particle against the exact path of the fluid element it carries (the one with
+/// half a particle's mass ahead of it: x0 + (2 c0 − s) t, s = (27 g M / (ρw t))^(1/3) with M
+/// that half mass per unit width, see above), at every second from 1 s to 5 s: within 2 % of
+/// 2 c0 t. (Reached at 5 cm: at most 1.36 %, at 1 s; 1.01 % at 5 s. At 2.5 cm the tip
+/// particles' h reaches its cap, 25 h0, from 2 s on, and the error grows to 1.64 % at 5 s.)
+#[test]
+fn dam_break_onto_a_dry_bed_leading_particle_on_its_exact_path() {
+    let (length, x0, h0, dx) = (100.0, 40.0, 1.0, 0.05);
+    let mut w = Watched::new(&dam_break_1d(length, x0, h0, 0.0, 0.0, dx), 1);
+    let c0 = (G * h0).sqrt();
+    let mut worst = 0.0f64;
+    for t in [1.0, 2.0, 3.0, 4.0, 5.0] {
+        w.advance_to(t);
+        let snap = w.sim.snapshot();
+        let lead = snap
+            .iter()
+            .max_by(|a, b| a.x.total_cmp(&b.x))
+            .expect("particles");
+        let half_mass = 0.5 * lead.mass / floodsph_sph::WATER_DENSITY;
+        let s = (27.0 * G * half_mass / t).cbrt();
+        let exact = x0 + (2.0 * c0 - s) * t;
+        let err = (lead.x - exact) / (2.0 * c0 * t);
+        println!(
+            "dry dam break at {t} s: leading particle {:.3} m, its exact path {exact:.3} m, Ritter's tip {:.3} m; \
+             off by {:.2} % of 2 c0 t",
+            lead.x,
+            x0 + 2.0 * c0 * t,
+            100.0 * err
+        );
+        worst = worst.max(err.abs());
+    }
+    println!("{}", w.summary());
+    assert!(
+        worst <= 0.02,
+        "leading particle off its exact path by {worst} of 2 c0 t"
+    );
+}
+
 /// Almost dry: 1e-6 of the upstream depth downstream. The tiny particles must not blow up:
 /// no NaN, no collapse of the step, no speed above Ritter's front speed 2 √(g h0) + 25 %.
 ///
-/// The step's smallest value falls with the depth ratio (same case, 5 s): 1e-1: 0.15 of the
-/// first step, 3,500 steps; 1e-2: 2.6e-2, 17,000 steps; 1e-3: 5.1e-3, 58,000 steps (the dry
-/// bed takes 667); 1e-4 and below: below 1e-3 within 0.07 s. A light particle swept into
-/// the bore takes the bore's density in its kernel sum, and its smoothing length, tied to its
-/// own mass (h^D ρ constant), shrinks with the mass ratio.
+/// A light particle swept into the bore takes the bore's density in its kernel sum, and its
+/// smoothing length, tied to its own mass (h^D ρ constant), shrank with the mass ratio: the
+/// step collapsed (below 1e-3 of the first within 0.07 s for depth ratios of 1e-4 and below;
+/// 5.1e-3 and 58,000 steps at 1e-3). Its h is now floored at half the smallest h of the much
+/// heavier neighbours covering it (crates/sph sim.rs, `update_smoothing_floor`). The step's
+/// smallest value against the depth ratio (same case, 5 s; the dry bed takes 667 steps):
+/// 1e-1: 0.15 of the first step, 3,496 steps; 1e-2 (outside the floor's mass ratio, 200):
+/// 2.6e-2, 17,121 steps; 1e-3: 0.51, 671 steps; 1e-4: 0.64; 1e-6: 0.68; 1e-9 and 1e-12: 0.69,
+/// 671 steps each, L1/h0 against Ritter 2.0e-3.
 #[test]
-#[ignore = "reached: the time step collapses at t = 0.069 s (2.4e-6 s, 3e-4 of the first): a 1e-6 m particle \
-            (mass 5e-5 kg) swept into the bore takes the bore's density, and its h = h0 rho0/rho falls \
-            to 2.9e-6 m"]
 fn dam_break_onto_an_almost_dry_bed() {
     let (length, x0, h0, dx, t) = (100.0, 40.0, 1.0, 0.05, 5.0);
     let mut w = Watched::new(&dam_break_1d(length, x0, h0, 1e-6 * h0, 0.0, dx), 1);
@@ -154,6 +203,27 @@ fn dam_break_onto_an_almost_dry_bed() {
         2.0 * c0
     );
     assert!(err <= 0.01, "L1 {err}");
+}
+
+/// The floored film particles keep the run independent of the thread count: the almost-dry
+/// dam break to 1 s on 1 and 2 threads, every particle bit for bit.
+#[test]
+fn almost_dry_bed_does_not_depend_on_the_thread_count() {
+    let json = dam_break_1d(100.0, 40.0, 1.0, 1e-6, 0.0, 0.05);
+    let run = |threads| {
+        let mut w = Watched::new(&json, threads);
+        w.advance_to(1.0);
+        w.sim
+            .snapshot()
+            .iter()
+            .map(|p| {
+                [p.x, p.vx, p.depth, p.mass, p.smoothing_length]
+                    .map(f64::to_bits)
+                    .to_vec()
+            })
+            .collect::<Vec<_>>()
+    };
+    assert!(run(1) == run(2), "1 and 2 threads differ");
 }
 
 /// Down a 10 % slope, frictionless: supercritical, the front runs away ever faster; the
