@@ -1302,10 +1302,9 @@ impl<'a> FrictionModel<'a> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn friction_factor_slows_but_never_reverses() {
-        let manning = ManningField::Uniform(0.1);
-        let p = Params {
+    /// 2D parameters for the friction tests.
+    fn params_2d() -> Params {
+        Params {
             dim: 2,
             density_per_depth: WATER_DENSITY,
             channel_width_m: 1.0,
@@ -1315,7 +1314,13 @@ mod tests {
             stabilization: Stabilization::LaxFriedrichsMuscl,
             spacing_m: 0.1,
             max_smoothing_length: 1.0,
-        };
+        }
+    }
+
+    #[test]
+    fn friction_factor_slows_but_never_reverses() {
+        let manning = ManningField::Uniform(0.1);
+        let p = params_2d();
         let f = FrictionModel::new(&p, &manning);
         for depth in [1e-6, 1e-3, 0.1, 10.0] {
             for speed in [0.0, 1e-3, 1.0, 50.0] {
@@ -1344,17 +1349,7 @@ mod tests {
     fn friction_balances_the_slope_at_manning_speed_whatever_the_step() {
         // Uniform flow: kicks of a = g S0 with friction converge to g n² v² / R^{4/3} = g S0.
         let manning = ManningField::Uniform(0.02);
-        let p = Params {
-            dim: 2,
-            density_per_depth: WATER_DENSITY,
-            channel_width_m: 1.0,
-            cfl: 0.4,
-            smoothing_ratio: 1.2,
-            min_friction_depth_m: 1e-4,
-            stabilization: Stabilization::LaxFriedrichsMuscl,
-            spacing_m: 0.1,
-            max_smoothing_length: 1.0,
-        };
+        let p = params_2d();
         let f = FrictionModel::new(&p, &manning);
         let (depth, slope): (f64, f64) = (2.0, 1e-3);
         let exact = depth.powf(2.0 / 3.0) * slope.sqrt() / 0.02;
