@@ -71,8 +71,6 @@ pub(crate) struct OpenBoundary {
     /// segment (speed 0: no buffer).
     buffer_depth: f64,
     buffer_speed: f64,
-    /// A level's buffer stands at the stage (otherwise, onto a dry bed, at `buffer_depth`).
-    buffer_at_stage: bool,
     /// A level edge with water next to it: per row slot, the water nearest the edge, which the
     /// buffer continues beyond it at the stage.
     edge_water: Vec<Option<EdgeWater>>,
@@ -336,7 +334,6 @@ impl OpenBoundaries {
                     pending_m3: 0.0,
                     buffer_depth: 0.0,
                     buffer_speed: 0.0,
-                    buffer_at_stage: false,
                     edge_water: Vec::new(),
                     inflow_m3: 0.0,
                     outflow_m3: 0.0,
@@ -531,19 +528,9 @@ impl OpenBoundaries {
             }
             let row_volume = o.buffer_depth * s * o.width;
             let phase = (o.pending_m3 / row_volume).min(1.0);
-            let (first_offset, depth_of, velocity) = match o.kind {
-                Kind::Level { .. } if o.buffer_at_stage => (
-                    (phase - 1.0) * s,
-                    None,
-                    [o.buffer_speed * o.inward[0], o.buffer_speed * o.inward[1]],
-                ),
-                Kind::Inflow { .. } | Kind::Level { .. } => (
-                    (phase - 1.0) * s,
-                    Some(o.buffer_depth),
-                    [o.buffer_speed * o.inward[0], o.buffer_speed * o.inward[1]],
-                ),
-                _ => continue,
-            };
+            // The rows of an inflow, or of a level edge onto a dry bed (the gate state).
+            let first_offset = (phase - 1.0) * s;
+            let velocity = [o.buffer_speed * o.inward[0], o.buffer_speed * o.inward[1]];
             let along = if self.dim == 1 {
                 1.0
             } else {
@@ -560,7 +547,7 @@ impl OpenBoundaries {
                     let dx = x - (p[0] + 0.5 * s * o.inward[0]);
                     let dy = y - (p[1] + 0.5 * s * o.inward[1]);
                     let bed_z = inner.z + inner.dz_dx * dx + inner.dz_dy * dy;
-                    let depth = depth_of.unwrap_or(stages[k] - bed_z);
+                    let depth = o.buffer_depth;
                     if depth <= 0.0 {
                         continue;
                     }
@@ -909,7 +896,6 @@ impl Simulation {
                     );
                     o.buffer_depth = depth;
                     o.buffer_speed = speed;
-                    o.buffer_at_stage = false;
                     let row_volume = depth * spacing * o.width;
                     if row_volume <= 0.0 {
                         o.pending_m3 = 0.0;
@@ -1128,7 +1114,6 @@ mod tests {
             pending_m3: 7.3,
             buffer_depth: 0.0,
             buffer_speed: 0.0,
-            buffer_at_stage: false,
             edge_water: Vec::new(),
             inflow_m3: 0.0,
             outflow_m3: 0.0,
