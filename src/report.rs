@@ -12,7 +12,6 @@ use floodsph_cases::paper::{self, GvfCase, TABLE5};
 use floodsph_cases::waves::{loop_width_m, peak, rating_curve};
 use floodsph_cases::{inflow_volume_m3, load_scenario, profile_errors, reference_profile};
 use floodsph_scenario::Prepared;
-use floodsph_sph::RunOutput;
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -35,6 +34,28 @@ pub struct ReportArgs {
     /// Solver threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Folder of the run records: each case run writes `<case>.json` there (its summary and
+    /// gauges, the commit, the time and the machine's load), which `--reuse` reads back.
+    #[arg(long, default_value = "target/report-runs")]
+    runs: PathBuf,
+    /// Take a case from its record in `--runs` instead of running it, where one exists: a long
+    /// report can be run in parts (`--only`), then written whole. The provenance table says
+    /// which commit and when each row was run.
+    #[arg(long)]
+    reuse: bool,
+}
+
+/// What one case's run left: enough to write its rows and plots again without re-running it.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct RunRecord {
+    file: String,
+    commit: String,
+    started_utc: String,
+    threads: usize,
+    load_average_before: String,
+    load_average_after: String,
+    summary: floodsph_results::Summary,
+    gauges: Vec<floodsph_results::GaugeSeries>,
 }
 
 const GVF_CASES: [(&str, GvfCase, usize, bool); 6] = [
@@ -70,15 +91,52 @@ const EA2_CASES: [(&str, Option<u32>); 5] = [
 /// Width of the wave channel (m): the 2D point gauges' discharge is width x depth x vx.
 const WAVE_WIDTH_M: f64 = 60.0;
 
+/// What the report reads of a run: the solver's summary and gauges.
+struct CaseOutput {
+    summary: floodsph_results::Summary,
+    gauges: Vec<floodsph_results::GaugeSeries>,
+}
+
 /// One case's run: what it produced, or why it did not.
 struct CaseRun {
     file: &'static str,
-    result: Result<(Prepared, RunOutput), String>,
+    result: Result<(Prepared, CaseOutput), String>,
 }
 
 impl CaseRun {
-    fn ok(&self) -> Option<(&Prepared, &RunOutput)> {
+    fn ok(&self) -> Option<(&Prepared, &CaseOutput)> {
         self.result.as_ref().ok().map(|(p, o)| (p, o))
+    }
+}
+
+/// The provenance of one row: where its run came from.
+struct Provenance {
+    file: &'static str,
+    commit: String,
+    started_utc: String,
+    threads: usize,
+    load: String,
+    reused: bool,
+}
+
+fn now_utc() -> String {
+    let ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as i64);
+    floodsph_results::rfc3339(ms)
+}
+
+fn read_record(path: &Path) -> Option<RunRecord> {
+    let text = std::fs::read_to_string(path).ok()?;
+    match serde_json::from_str(&text) {
+        Ok(r) => Some(r),
+        Err(e) => {
+            eprintln!(
+                "  {}: not a run record ({e}): running the case",
+                path.display()
+            );
+            None
+        }
     }
 }
 
@@ -95,28 +153,102 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     let plots = args.out.join("paper-cases");
     std::fs::create_dir_all(&plots).with_context(|| format!("creating {}", plots.display()))?;
     let started = Instant::now();
+    std::fs::create_dir_all(&args.runs)
+        .with_context(|| format!("creating {}", args.runs.display()))?;
+    let provenance = std::cell::RefCell::new(Vec::<Provenance>::new());
     let run_one = |file: &'static str| -> CaseRun {
         let path = args.scenarios.join(file);
+        let record_path = args.runs.join(file);
+        let prepared = load_scenario(&path).map_err(|e| format!("{}: {e}", path.display()));
+        if args.reuse {
+            if let Some(r) = prepared
+                .is_ok()
+                .then(|| read_record(&record_path))
+                .flatten()
+            {
+                eprintln!(
+                    "{file}: from {} ({}, {})",
+                    record_path.display(),
+                    r.commit,
+                    r.started_utc
+                );
+                provenance.borrow_mut().push(Provenance {
+                    file,
+                    commit: r.commit,
+                    started_utc: r.started_utc,
+                    threads: r.threads,
+                    load: format!("{} / {}", r.load_average_before, r.load_average_after),
+                    reused: true,
+                });
+                let output = CaseOutput {
+                    summary: r.summary,
+                    gauges: r.gauges,
+                };
+                return CaseRun {
+                    file,
+                    result: prepared.map(|p| (p, output)),
+                };
+            }
+        }
         eprintln!("running {} ...", path.display());
+        let (commit, started_utc, load_before) = (
+            crate::bench::commit(),
+            now_utc(),
+            crate::bench::load_average(),
+        );
         let t0 = Instant::now();
-        let result = load_scenario(&path)
-            .map_err(|e| format!("{}: {e}", path.display()))
-            .and_then(|p| {
-                floodsph_sph::run(&p, &pool, &mut floodsph_sph::NoObserver)
-                    .map(|o| (p, o))
-                    .map_err(|e| e.to_string())
-            });
+        let result = prepared.and_then(|p| {
+            floodsph_sph::run(&p, &pool, &mut floodsph_sph::NoObserver)
+                .map(|o| {
+                    (
+                        p,
+                        CaseOutput {
+                            summary: o.summary,
+                            gauges: o.gauges,
+                        },
+                    )
+                })
+                .map_err(|e| e.to_string())
+        });
+        let load_after = crate::bench::load_average();
         match &result {
-            Ok((_, o)) => eprintln!(
-                "  {}: {} s simulated in {:.1} s, {} particles, volume error {:.1e} %",
-                o.summary.status,
-                o.summary.simulated_s,
-                t0.elapsed().as_secs_f64(),
-                o.summary.particles_final,
-                o.summary.volume.error_pct
-            ),
+            Ok((_, o)) => {
+                eprintln!(
+                    "  {}: {} s simulated in {:.1} s, {} particles, volume error {:.1e} %",
+                    o.summary.status,
+                    o.summary.simulated_s,
+                    t0.elapsed().as_secs_f64(),
+                    o.summary.particles_final,
+                    o.summary.volume.error_pct
+                );
+                let record = RunRecord {
+                    file: file.to_string(),
+                    commit: commit.clone(),
+                    started_utc: started_utc.clone(),
+                    threads: pool.current_num_threads(),
+                    load_average_before: load_before.clone(),
+                    load_average_after: load_after.clone(),
+                    summary: o.summary.clone(),
+                    gauges: o.gauges.clone(),
+                };
+                // A record that cannot be written costs only the reuse: say so, go on.
+                if let Err(e) = serde_json::to_string(&record)
+                    .map_err(|e| e.to_string())
+                    .and_then(|j| std::fs::write(&record_path, j).map_err(|e| e.to_string()))
+                {
+                    eprintln!("  could not write {}: {e}", record_path.display());
+                }
+            }
             Err(e) => eprintln!("  failed: {e}"),
         }
+        provenance.borrow_mut().push(Provenance {
+            file,
+            commit,
+            started_utc,
+            threads: pool.current_num_threads(),
+            load: format!("{load_before} / {load_after}"),
+            reused: false,
+        });
         CaseRun { file, result }
     };
 
@@ -496,6 +628,32 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         writeln!(md, "![{name} hydrographs](paper-cases/{name}_hydrographs.svg) ![{name} rating](paper-cases/{name}_rating.svg)\n")?;
     }
 
+    writeln!(md, "## Where each row comes from\n")?;
+    writeln!(
+        md,
+        "Every case run leaves a record in `{}`; with `--reuse` a row is taken from its record \
+         instead of being run again (a long report in parts). Load average: 1, 5 and 15 minutes \
+         before / after the run, on this machine's 2 cores.\n",
+        args.runs.display()
+    )?;
+    writeln!(
+        md,
+        "| file | commit | started (UTC) | threads | load average | from |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|")?;
+    for p in provenance.borrow().iter() {
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} |",
+            p.file,
+            p.commit,
+            p.started_utc,
+            p.threads,
+            p.load,
+            if p.reused { "record" } else { "this run" }
+        )?;
+    }
+    writeln!(md)?;
     writeln!(
         md,
         "Report generated in {:.0} s of wall time.",

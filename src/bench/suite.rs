@@ -907,7 +907,7 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         repeats: args.repeats.max(1),
         timeout_s: args.timeout_s,
     };
-    let load_before = load_average();
+    let load_before = super::load_average();
     let started = Instant::now();
     let mut results = Vec::new();
     for case in CASES {
@@ -941,7 +941,7 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         });
     }
     let total_s = started.elapsed().as_secs_f64();
-    let load_after = load_average();
+    let load_after = super::load_average();
     let plots = args.out.join("speed-vs-error");
     std::fs::create_dir_all(&plots).with_context(|| format!("creating {}", plots.display()))?;
     for r in &results {
@@ -952,22 +952,6 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
     eprintln!("wrote {} ({total_s:.0} s)", path.display());
     Ok(())
-}
-
-fn load_average() -> String {
-    std::fs::read_to_string("/proc/loadavg")
-        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
-        .unwrap_or_else(|_| "?".into())
-}
-
-fn commit() -> String {
-    Command::new("git")
-        .args(["describe", "--always", "--dirty"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
 }
 
 fn cell_error(m: &Measured) -> String {
@@ -1042,7 +1026,7 @@ fn markdown(
     writeln!(
         md,
         "This run: `{command}`, commit {}, {} solver thread(s) per run, {:.0} s in all; load average (1, 5, 15 min) {load_before} before and {load_after} after.\n",
-        commit(),
+        super::commit(),
         args.threads,
         total_s
     )?;
@@ -1197,7 +1181,7 @@ fn plot_front(path: &Path, r: &CaseResult, args: &SuiteArgs) -> anyhow::Result<(
         p.sort_by(|a, b| a.0.total_cmp(&b.0));
         p
     };
-    fronts.push((format!("current ({})", commit()), points(&r.current)));
+    fronts.push((format!("current ({})", super::commit()), points(&r.current)));
     if let Some(b) = &r.baseline {
         fronts.push((args.baseline_label.clone(), points(b)));
     }

@@ -10,7 +10,7 @@ use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post, MethodRouter};
 use axum::{Json, Router};
-use floodsph_results::{gauges_csv, GaugeKind, GaugeSeries};
+use floodsph_results::{gauges_csv, rfc3339, GaugeKind, GaugeSeries};
 use floodsph_scenario::FileAccess;
 use floodsph_store::{CancelOutcome, GaugeMeta, Job, JobStatus, NewJob};
 use serde::Deserialize;
@@ -115,30 +115,6 @@ async fn metrics(State(state): State<AppState>) -> Result<Response, ApiError> {
         text,
     )
         .into_response())
-}
-
-/// RFC 3339 (UTC, milliseconds) of a Unix time in ms.
-pub(crate) fn rfc3339(ms: i64) -> String {
-    let secs = ms.div_euclid(1000);
-    let millis = ms.rem_euclid(1000);
-    let days = secs.div_euclid(86_400);
-    let sod = secs.rem_euclid(86_400);
-    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{millis:03}Z",
-        sod / 3600,
-        sod % 3600 / 60,
-        sod % 60
-    )
 }
 
 /// The JSON form of a job.
@@ -467,15 +443,3 @@ async fn max_velocity(
 
 /// Poll interval of an SSE stream when no wake-up came (a safety net, not the mechanism).
 pub(crate) const SSE_POLL: Duration = Duration::from_secs(1);
-
-#[cfg(test)]
-mod tests {
-    use super::rfc3339;
-
-    #[test]
-    fn rfc3339_dates() {
-        assert_eq!(rfc3339(0), "1970-01-01T00:00:00.000Z");
-        assert_eq!(rfc3339(951_782_400_123), "2000-02-29T00:00:00.123Z");
-        assert_eq!(rfc3339(1_797_202_800_000), "2026-12-13T23:00:00.000Z");
-    }
-}
