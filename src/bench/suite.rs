@@ -156,9 +156,9 @@ const CASES: &[Case] = &[
     },
     Case {
         name: "bump_transcritical",
-        title: "Steady transcritical flow over a bump, free outflow, 1D",
+        title: "Steady transcritical flow over a bump, free outflow over a brink, 1D",
         metric: "L1 depth / mean exact depth, 1 ≤ x ≤ 24 m, at the end (steady or 200 s)",
-        reference_text: "Bernoulli, critical on the crest; q = 1.53 m²/s in, free outflow",
+        reference_text: "Bernoulli, critical on the crest; q = 1.53 m²/s in, free outflow over a brink (`overfall`)",
         reference: Reference::Exact(bump_transcritical_error),
         scenario: bump_transcritical_scenario,
         quick: &[],
@@ -498,7 +498,12 @@ fn bump_scenario(case: BumpCase, dx: f64) -> Value {
             json!({ "type": "level", "x": bump::LENGTH_M, "level": [[0.0, depth]] }),
             flow.depth_at(bump::LENGTH_M),
         ),
-        None => (json!({ "type": "free", "x": bump::LENGTH_M }), upstream),
+        // A free edge is transmissive: the water standing downstream would stay. The channel
+        // ends in a brink, so it runs off and the crest becomes the control.
+        None => (
+            json!({ "type": "free", "x": bump::LENGTH_M, "overfall": true }),
+            upstream,
+        ),
     };
     json!({
         "version": 1, "dimensions": 1, "duration_s": 200.0,

@@ -276,6 +276,21 @@ fn unknown_fields_everywhere() {
     let mut v = plane_2d();
     v["boundaries"][0]["level"] = json!([[0, 1]]);
     assert_refused(&v, "boundaries[0]", "unknown field `level`");
+    // `overfall` is a free edge's alone, and a boolean.
+    let mut v = plane_2d();
+    v["boundaries"][2]["overfall"] = json!(true);
+    assert_refused(
+        &v,
+        "boundaries[2]",
+        "unknown field `overfall`: a boundary of type `level` does not take it",
+    );
+    let mut v = plane_2d();
+    v["boundaries"][3]["overfall"] = json!("yes");
+    assert_refused(&v, "boundaries[3].overfall", "expected a boolean");
+    let mut v = plane_2d();
+    v["boundaries"][3]["overfall"] = json!(true);
+    let s: Scenario = serde_json::from_value(v).unwrap();
+    assert!(matches!(s.boundaries[3], Boundary::Free { overfall: true, .. }));
 }
 
 #[test]
@@ -852,6 +867,7 @@ fn validate_catches_non_finite_values_built_in_code() {
     s.boundaries[0] = Boundary::Free {
         segment: Some([[0.0, f64::NAN], [0.0, 1.0]]),
         x: None,
+        overfall: false,
     };
     assert_eq!(
         validate(&s).unwrap_err().path,

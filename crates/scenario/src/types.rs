@@ -164,6 +164,10 @@ pub enum Boundary {
         segment: Option<[[f64; 2]; 2]>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         x: Option<f64>,
+        /// The edge is a brink (the channel ends in a drop): water leaves at least at the
+        /// critical speed, so subcritical water next to it draws down to critical flow.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        overfall: bool,
     },
 }
 
@@ -480,6 +484,7 @@ struct RawBoundary {
     discharge: Option<Series>,
     level: Option<Series>,
     velocity_m_s: Option<ValueOrSeries>,
+    overfall: Option<bool>,
 }
 
 impl TryFrom<RawBoundary> for Boundary {
@@ -498,7 +503,11 @@ impl TryFrom<RawBoundary> for Boundary {
             discharge,
             level,
             velocity_m_s,
+            overfall,
         } = raw;
+        if overfall.is_some() && raw.kind != BoundaryKind::Free {
+            return Err(unexpected("overfall"));
+        }
         match raw.kind {
             BoundaryKind::Inflow => {
                 if level.is_some() {
@@ -547,7 +556,11 @@ impl TryFrom<RawBoundary> for Boundary {
                         return Err(unexpected(name));
                     }
                 }
-                Ok(Boundary::Free { segment, x })
+                Ok(Boundary::Free {
+                    segment,
+                    x,
+                    overfall: overfall.unwrap_or(false),
+                })
             }
         }
     }

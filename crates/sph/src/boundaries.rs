@@ -14,7 +14,9 @@
 //! - **outflow**: a wall drained by a sink: ∫Q dt is owed out, and the particles nearest the
 //!   segment are removed while the debt covers at least half of each.
 //! - **free**: the particles that left carry on beyond the segment (an outfall), completing
-//!   the kernels inside as the continuing flow would; a particle that crosses leaves.
+//!   the kernels inside as the continuing flow would; a particle that crosses leaves. The
+//!   outfall moves with the water next to the edge, at least as fast outward as uniform flow on
+//!   a falling bed, or as critical flow over a brink (`overfall`).
 //! - **level**: the stage is imposed, the velocity continued. Per row slot along the segment,
 //!   the water nearest the edge is continued beyond it by a buffer standing at the stage (its
 //!   mass, its velocity, the spacing of that mass at the stage's depth). Water that crosses
@@ -45,7 +47,10 @@ enum Kind {
     Level {
         level: Series,
     },
-    Free,
+    Free {
+        /// A brink: water leaves at least at the critical speed.
+        overfall: bool,
+    },
 }
 
 /// One open boundary and its books.
@@ -60,6 +65,8 @@ pub(crate) struct OpenBoundary {
     width: f64,
     /// Where the particles of an emitted row go, on the segment (those inside the domain).
     row: Vec<[f64; 2]>,
+    /// The row slots' feet along the segment (fractions, as `project` gives them).
+    slot_f: Vec<f64>,
     /// Mean bed elevation under the row.
     bed_z: f64,
     /// Downhill slope of the bed into the domain.
@@ -121,7 +128,7 @@ impl OpenBoundaries {
     ) {
         let reach = support_spacings.ceil() * self.spacing;
         for (k, o) in self.list.iter().enumerate() {
-            if !matches!(o.kind, Kind::Free) {
+            if !matches!(o.kind, Kind::Free { .. }) {
                 continue;
             }
             for i in 0..sim_x.len() {
@@ -319,7 +326,9 @@ impl OpenBoundaries {
                     Boundary::Level { level, .. } => Kind::Level {
                         level: level.clone(),
                     },
-                    Boundary::Free { .. } => Kind::Free,
+                    Boundary::Free { overfall, .. } => Kind::Free {
+                        overfall: *overfall,
+                    },
                 };
                 let mut open = OpenBoundary {
                     kind,
@@ -327,6 +336,7 @@ impl OpenBoundaries {
                     b,
                     inward,
                     width,
+                    slot_f: Vec::new(),
                     row,
                     bed_z,
                     bed_slope,
@@ -338,6 +348,11 @@ impl OpenBoundaries {
                     inflow_m3: 0.0,
                     outflow_m3: 0.0,
                 };
+                open.slot_f = open
+                    .row
+                    .iter()
+                    .map(|p| open.project(p[0], p[1]).1)
+                    .collect();
                 if let Kind::Inflow { discharge, .. } = &open.kind {
                     let peak = discharge.iter().map(|p| p[1]).fold(0.0, f64::max);
                     let peak_time = discharge
@@ -377,7 +392,7 @@ impl OpenBoundaries {
                     Kind::Inflow { .. } => EdgeRule::Inflow,
                     Kind::Outflow { .. } => EdgeRule::Wall,
                     Kind::Level { .. } => EdgeRule::Level,
-                    Kind::Free => EdgeRule::Transmissive,
+                    Kind::Free { .. } => EdgeRule::Transmissive,
                 },
             })
             .collect()
@@ -451,7 +466,7 @@ impl OpenBoundaries {
                     Kind::Inflow { .. } => ("inflow", o.pending_m3),
                     Kind::Outflow { .. } => ("outflow", 0.0),
                     Kind::Level { .. } => ("level", 0.0),
-                    Kind::Free => ("free", 0.0),
+                    Kind::Free { .. } => ("free", 0.0),
                 };
                 (kind, o.inflow_m3 + held, o.outflow_m3)
             })
@@ -628,6 +643,20 @@ pub(crate) fn normal_depth(q: f64, manning: f64, slope: f64, width: f64, dim: u8
     Some(0.5 * (lo + hi))
 }
 
+/// Manning's speed of uniform flow at `depth` on slope S (R as in [`normal_depth`]). None where
+/// there is none (flat or adverse bed, no friction).
+fn normal_speed(depth: f64, manning: f64, slope: f64, width: f64, dim: u8) -> Option<f64> {
+    if manning <= 0.0 || slope <= 1e-9 || depth <= 0.0 {
+        return None;
+    }
+    let radius = if dim == 2 {
+        depth
+    } else {
+        width * depth / (width + 2.0 * depth)
+    };
+    Some(radius.powf(2.0 / 3.0) * slope.sqrt() / manning)
+}
+
 /// Critical depth for a discharge q per unit width.
 pub(crate) fn critical_depth(q: f64) -> f64 {
     (q * q / GRAVITY).cbrt()
@@ -669,10 +698,57 @@ impl Simulation {
         let dt = t1 - t0;
         let reach_spacings = 2.0 * SEARCH_MARGIN * self.params.smoothing_ratio;
         {
+            // Beyond a free edge the flow continues with the velocity of the water next to it
+            // (zero gradient), but where the bed falls outward with friction never slower
+            // outward than uniform flow at that water's depth (capped at critical): water that
+            // stands or creeps at a sloping edge runs off as it would down the slope, and
+            // uniform flow passes unchanged. On a flat or rising bed the edge is transmissive;
+            // an overfall (a brink) lets water out at least at the critical speed.
+            let dpd = self.params.density_per_depth;
+            let edge_water: Vec<Vec<Option<([f64; 2], f64)>>> = self
+                .open
+                .list
+                .iter()
+                .map(|o| match o.kind {
+                    Kind::Free { .. } => o.edge_water(
+                        &self.x,
+                        &self.y,
+                        &self.vx,
+                        &self.vy,
+                        &self.density,
+                        &self.exited,
+                        self.open.spacing,
+                    ),
+                    _ => Vec::new(),
+                })
+                .collect();
+            let dim = self.open.dim;
             let out = &mut self.open.outfall;
             let list = &self.open.list;
             let mut k = 0;
             while k < out.x.len() {
+                let b = out.boundary[k] as usize;
+                let o = &list[b];
+                let slot = o.nearest_slot(o.project(out.x[k], out.y[k]).1);
+                if let Some((v, density)) =
+                    slot.and_then(|j| edge_water[b].get(j).copied().flatten())
+                {
+                    let n = o.inward;
+                    let depth = density / dpd;
+                    let critical = (GRAVITY * depth).sqrt();
+                    // The edge's slope downhill outward is minus its slope into the domain.
+                    let least = if matches!(o.kind, Kind::Free { overfall: true }) {
+                        critical
+                    } else {
+                        normal_speed(depth, o.manning, -o.bed_slope, o.width, dim)
+                            .map_or(0.0, |u| u.min(critical))
+                    };
+                    let inward_speed = v[0] * n[0] + v[1] * n[1];
+                    // Never back into the domain: a free edge lets no water in.
+                    let outward = (-inward_speed).max(least);
+                    out.vx[k] = v[0] - inward_speed * n[0] - outward * n[0];
+                    out.vy[k] = v[1] - inward_speed * n[1] - outward * n[1];
+                }
                 out.x[k] += dt * out.vx[k];
                 out.y[k] += dt * out.vy[k];
                 out.bed_z[k] +=
@@ -697,7 +773,7 @@ impl Simulation {
                 removed = true;
                 let volume = self.mass[i] / rho_w;
                 self.open.book_exit(b as usize, volume);
-                if !matches!(self.open.list[b as usize].kind, Kind::Free) {
+                if !matches!(self.open.list[b as usize].kind, Kind::Free { .. }) {
                     // A level edge's buffer stands beyond it: the water that left is gone.
                     continue;
                 }
@@ -814,17 +890,15 @@ impl Simulation {
                         o.width / o.row.len().max(1) as f64
                     };
                     // Per row slot, the water nearest the edge.
-                    let slot_f: Vec<f64> = o.row.iter().map(|p| o.project(p[0], p[1]).1).collect();
                     let mut edge: Vec<Option<EdgeWater>> = vec![None; o.row.len()];
                     for (i, &kept) in keep.iter().enumerate() {
                         let (d, f) = o.project(self.x[i], self.y[i]);
                         if !(kept && d <= 2.0 * spacing && OpenBoundary::alongside(f)) {
                             continue;
                         }
-                        let slot = (0..slot_f.len()).min_by(|&a, &b| {
-                            (slot_f[a] - f).abs().total_cmp(&(slot_f[b] - f).abs())
-                        });
-                        let Some(slot) = slot else { continue };
+                        let Some(slot) = o.nearest_slot(f) else {
+                            continue;
+                        };
                         if edge[slot].is_none_or(|e| d < e.d) {
                             let p = o.row[slot];
                             let inner = [
@@ -908,7 +982,7 @@ impl Simulation {
                         emissions.push(e);
                     }
                 }
-                Kind::Free => {}
+                Kind::Free { .. } => {}
             }
         }
         if removed {
@@ -967,6 +1041,50 @@ fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64
 }
 
 impl OpenBoundary {
+    /// The row slot nearest a foot `f` along the segment (a fraction from `project`).
+    fn nearest_slot(&self, f: f64) -> Option<usize> {
+        (0..self.slot_f.len()).min_by(|&a, &b| {
+            (self.slot_f[a] - f)
+                .abs()
+                .total_cmp(&(self.slot_f[b] - f).abs())
+        })
+    }
+
+    /// Per row slot, the velocity and density of the particle nearest the segment within two
+    /// spacings of it (None where there is none), among those that did not leave this step.
+    #[allow(clippy::too_many_arguments)]
+    fn edge_water(
+        &self,
+        x: &[f64],
+        y: &[f64],
+        vx: &[f64],
+        vy: &[f64],
+        density: &[f64],
+        exited: &[Option<u16>],
+        spacing: f64,
+    ) -> Vec<Option<([f64; 2], f64)>> {
+        let mut nearest: Vec<Option<(f64, [f64; 2], f64)>> = vec![None; self.slot_f.len()];
+        for i in 0..x.len() {
+            if exited[i].is_some() {
+                continue;
+            }
+            let (d, f) = self.project(x[i], y[i]);
+            if !(0.0..=2.0 * spacing).contains(&d) || !Self::alongside(f) {
+                continue;
+            }
+            let Some(slot) = self.nearest_slot(f) else {
+                continue;
+            };
+            if nearest[slot].is_none_or(|(dn, _, _)| d < dn) {
+                nearest[slot] = Some((d, [vx[i], vy[i]], density[i]));
+            }
+        }
+        nearest
+            .into_iter()
+            .map(|n| n.map(|(_, v, rho)| (v, rho)))
+            .collect()
+    }
+
     /// Whether a point's foot along the segment (a fraction from `project`) lies on it, with a
     /// little slack at its ends.
     #[inline]
@@ -1102,12 +1220,13 @@ mod tests {
     #[test]
     fn what_is_owed_goes_in_whole() {
         let mut o = OpenBoundary {
-            kind: Kind::Free,
+            kind: Kind::Free { overfall: false },
             a: [0.0, 0.0],
             b: [0.0, 10.0],
             inward: [1.0, 0.0],
             width: 10.0,
             row: (0..5).map(|j| [0.0, 1.0 + 2.0 * j as f64]).collect(),
+            slot_f: Vec::new(),
             bed_z: 0.0,
             bed_slope: 0.0,
             manning: 0.0,

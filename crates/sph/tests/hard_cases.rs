@@ -430,6 +430,58 @@ fn transcritical_bump_with_a_hydraulic_jump_inflow_without_velocity() {
     assert!((jump - jump_exact).abs() <= 0.5, "jump at {jump}");
 }
 
+/// Goutal & Maurel's transcritical bump: q = 1.53 m²/s into a lake at rest at the exact
+/// upstream depth, frictionless, the channel ending in a brink (a free edge with `overfall`):
+/// the water standing downstream runs off over the brink, the crest becomes the control and the
+/// flow leaves it supercritical. After 200 s at 20 cm spacing the profile is within 1 % of the
+/// exact one (L1 over the mean depth on [1, 24] m) and q within 2 % of 1.53 along the channel.
+#[test]
+fn transcritical_bump_through_an_overfall() {
+    let (q, dx, t_end) = (1.53, 0.2, 200.0);
+    let exact = BumpFlow::new(q, None).unwrap();
+    assert!(matches!(exact.regime, Regime::Transcritical));
+    let n = 501;
+    let xs: Vec<f64> = (0..n)
+        .map(|k| bump::LENGTH_M * k as f64 / (n - 1) as f64)
+        .collect();
+    let zs: Vec<f64> = xs.iter().map(|&x| bump::bed_z(x)).collect();
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 1, "duration_s": {t_end},
+        "terrain": {{ "profile": {{ "x": {xs:?}, "z": {zs:?} }} }},
+        "channel": {{ "width_m": 1.0 }}, "manning": 0,
+        "initial_water": [ {{ "box": [0, 25], "level": {} }} ],
+        "boundaries": [ {{ "type": "inflow", "x": 0, "discharge": [[0, {q}]], "velocity_m_s": {} }},
+                        {{ "type": "free", "x": 25, "overfall": true }} ],
+        "numerics": {{ "particle_spacing_m": {dx} }} }}"#,
+        exact.depth_at(0.0),
+        exact.velocity_at(0.0)
+    );
+    let mut w = Watched::new(&json, 1);
+    w.advance_to(t_end);
+    let (a, b) = (1.0, 24.0);
+    let err = l1(
+        a,
+        b,
+        2000,
+        |x| depth_at(&w.sim, x, 0.0),
+        |x| exact.depth_at(x),
+    ) / l1(a, b, 2000, |x| exact.depth_at(x), |_| 0.0);
+    let discharges: Vec<f64> = [2.0, 6.0, 10.0, 14.0, 20.0, 24.0]
+        .iter()
+        .map(|&x| w.sim.probe(x, 0.0).map_or(f64::NAN, |(d, u, _)| d * u))
+        .collect();
+    println!(
+        "transcritical bump through an overfall after {t_end} s: L1 depth {:.2} %, \
+         q at 2/6/10/14/20/24 m {discharges:.3?} (exact {q}); {}",
+        100.0 * err,
+        w.summary()
+    );
+    assert!(err <= 0.01, "L1 depth error {err}");
+    for (k, qk) in discharges.iter().enumerate() {
+        assert!((qk - q).abs() <= 0.02 * q, "q {qk} at station {k}");
+    }
+}
+
 struct ThinSheet {
     /// The front every 5 s.
     fronts: Vec<f64>,
