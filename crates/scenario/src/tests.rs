@@ -290,7 +290,10 @@ fn unknown_fields_everywhere() {
     let mut v = plane_2d();
     v["boundaries"][3]["overfall"] = json!(true);
     let s: Scenario = serde_json::from_value(v).unwrap();
-    assert!(matches!(s.boundaries[3], Boundary::Free { overfall: true, .. }));
+    assert!(matches!(
+        s.boundaries[3],
+        Boundary::Free { overfall: true, .. }
+    ));
 }
 
 #[test]

@@ -237,6 +237,13 @@ struct EdgeWater {
     density_per_depth: f64,
 }
 
+/// The water nearest a free edge on one row slot.
+#[derive(Debug, Clone, Copy)]
+struct SlotWater {
+    velocity: [f64; 2],
+    density: f64,
+}
+
 /// A point of an inflow's or a level boundary's buffer.
 pub(crate) struct BufferPoint {
     pub x: f64,
@@ -705,7 +712,7 @@ impl Simulation {
             // uniform flow passes unchanged. On a flat or rising bed the edge is transmissive;
             // an overfall (a brink) lets water out at least at the critical speed.
             let dpd = self.params.density_per_depth;
-            let edge_water: Vec<Vec<Option<([f64; 2], f64)>>> = self
+            let edge_water: Vec<Vec<Option<SlotWater>>> = self
                 .open
                 .list
                 .iter()
@@ -730,8 +737,10 @@ impl Simulation {
                 let b = out.boundary[k] as usize;
                 let o = &list[b];
                 let slot = o.nearest_slot(o.project(out.x[k], out.y[k]).1);
-                if let Some((v, density)) =
-                    slot.and_then(|j| edge_water[b].get(j).copied().flatten())
+                if let Some(SlotWater {
+                    velocity: v,
+                    density,
+                }) = slot.and_then(|j| edge_water[b].get(j).copied().flatten())
                 {
                     let n = o.inward;
                     let depth = density / dpd;
@@ -1062,7 +1071,7 @@ impl OpenBoundary {
         density: &[f64],
         exited: &[Option<u16>],
         spacing: f64,
-    ) -> Vec<Option<([f64; 2], f64)>> {
+    ) -> Vec<Option<SlotWater>> {
         let mut nearest: Vec<Option<(f64, [f64; 2], f64)>> = vec![None; self.slot_f.len()];
         for i in 0..x.len() {
             if exited[i].is_some() {
@@ -1081,7 +1090,7 @@ impl OpenBoundary {
         }
         nearest
             .into_iter()
-            .map(|n| n.map(|(_, v, rho)| (v, rho)))
+            .map(|n| n.map(|(_, velocity, density)| SlotWater { velocity, density }))
             .collect()
     }
 
