@@ -160,6 +160,28 @@ impl OpenBoundaries {
     }
 }
 
+impl OpenBoundaries {
+    /// Start every level edge's buffer from the water next to it at the stage of `t`, before
+    /// anything is summed: otherwise the first sums see a cliff there, and the water next to
+    /// the edge starts moving out.
+    pub(crate) fn seed_level_buffers(
+        &mut self,
+        t: f64,
+        water: LevelWaterSource<'_>,
+        bed: &crate::bed::BedSurface,
+        dpd: f64,
+    ) {
+        let (spacing, dim) = (self.spacing, self.dim);
+        for o in &mut self.list {
+            if let Kind::Level { level } = &o.kind {
+                let stage = series_at(level, t);
+                let source = LevelWaterSource { ..water };
+                o.edge_water = o.level_edge_water(stage, source, bed, dpd, spacing, dim);
+            }
+        }
+    }
+}
+
 /// The particle state an outfall is seeded from.
 pub(crate) struct OutfallSource<'a> {
     pub vx: &'a [f64],
@@ -553,11 +575,7 @@ impl OpenBoundaries {
             // The rows of an inflow, or of a level edge onto a dry bed (the gate state).
             let first_offset = (phase - 1.0) * s;
             let velocity = [o.buffer_speed * o.inward[0], o.buffer_speed * o.inward[1]];
-            let along = if self.dim == 1 {
-                1.0
-            } else {
-                o.width / o.row.len().max(1) as f64
-            };
+            let along = o.slot_width(self.dim);
             let rows = (reach / s).ceil() as usize;
             for r in 0..rows {
                 let offset = first_offset - r as f64 * s;
@@ -893,47 +911,22 @@ impl Simulation {
                 Kind::Level { level } => {
                     let stage = series_at(&level, t1);
                     let gate_depth = (stage - o.bed_z).max(0.0);
-                    let along = if dim == 1 {
-                        1.0
-                    } else {
-                        o.width / o.row.len().max(1) as f64
-                    };
-                    // Per row slot, the water nearest the edge.
-                    let mut edge: Vec<Option<EdgeWater>> = vec![None; o.row.len()];
-                    for (i, &kept) in keep.iter().enumerate() {
-                        let (d, f) = o.project(self.x[i], self.y[i]);
-                        if !(kept && d <= 2.0 * spacing && OpenBoundary::alongside(f)) {
-                            continue;
-                        }
-                        let Some(slot) = o.nearest_slot(f) else {
-                            continue;
-                        };
-                        if edge[slot].is_none_or(|e| d < e.d) {
-                            let p = o.row[slot];
-                            let inner = [
-                                p[0] + 0.5 * spacing * o.inward[0],
-                                p[1] + 0.5 * spacing * o.inward[1],
-                            ];
-                            let gate_depth = (stage - self.bed.z(inner[0], inner[1])).max(0.0);
-                            if gate_depth <= 0.0 {
-                                continue;
-                            }
-                            // On the slot's line across the edge: the buffer's points keep
-                            // the slots' spacing along it whichever particle is nearest.
-                            edge[slot] = Some(EdgeWater {
-                                x: p[0] + d * o.inward[0],
-                                y: p[1] + d * o.inward[1],
-                                d,
-                                mass: self.mass[i],
-                                vx: self.vx[i],
-                                vy: self.vy[i],
-                                spacing: self.mass[i] / (self.density[i] * along),
-                                gate_depth,
-                                buffer_spacing: self.mass[i] / (dpd * gate_depth * along),
-                                density_per_depth: dpd,
-                            });
-                        }
-                    }
+                    let mut edge = o.level_edge_water(
+                        stage,
+                        LevelWaterSource {
+                            x: &self.x,
+                            y: &self.y,
+                            vx: &self.vx,
+                            vy: &self.vy,
+                            mass: &self.mass,
+                            density: &self.density,
+                            keep: &keep,
+                        },
+                        &self.bed,
+                        dpd,
+                        spacing,
+                        dim,
+                    );
                     let o = &mut self.open.list[k];
                     if edge.iter().any(Option::is_some) {
                         // The buffer continues the water nearest the edge, at the stage's
@@ -1049,7 +1042,81 @@ fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64
     gap
 }
 
+/// The particle state a level edge's buffer continues.
+pub(crate) struct LevelWaterSource<'a> {
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+    pub vx: &'a [f64],
+    pub vy: &'a [f64],
+    pub mass: &'a [f64],
+    pub density: &'a [f64],
+    /// The particles that stay this step.
+    pub keep: &'a [bool],
+}
+
 impl OpenBoundary {
+    /// A level edge's slots: per row slot, the water nearest the edge within two spacings
+    /// (None where there is none, or where the stage is below the bed), with what its buffer
+    /// needs to continue it at the stage.
+    #[allow(clippy::too_many_arguments)]
+    fn level_edge_water(
+        &self,
+        stage: f64,
+        water: LevelWaterSource<'_>,
+        bed: &crate::bed::BedSurface,
+        dpd: f64,
+        spacing: f64,
+        dim: u8,
+    ) -> Vec<Option<EdgeWater>> {
+        let along = self.slot_width(dim);
+        let mut edge: Vec<Option<EdgeWater>> = vec![None; self.row.len()];
+        for (i, &kept) in water.keep.iter().enumerate() {
+            let (d, f) = self.project(water.x[i], water.y[i]);
+            if !(kept && d <= 2.0 * spacing && Self::alongside(f)) {
+                continue;
+            }
+            let Some(slot) = self.nearest_slot(f) else {
+                continue;
+            };
+            if edge[slot].is_none_or(|e| d < e.d) {
+                let p = self.row[slot];
+                let inner = [
+                    p[0] + 0.5 * spacing * self.inward[0],
+                    p[1] + 0.5 * spacing * self.inward[1],
+                ];
+                let gate_depth = (stage - bed.z(inner[0], inner[1])).max(0.0);
+                if gate_depth <= 0.0 {
+                    continue;
+                }
+                let (m, rho) = (water.mass[i], water.density[i]);
+                // On the slot's line across the edge: the buffer's points keep the slots'
+                // spacing along it whichever particle is nearest.
+                edge[slot] = Some(EdgeWater {
+                    x: p[0] + d * self.inward[0],
+                    y: p[1] + d * self.inward[1],
+                    d,
+                    mass: m,
+                    vx: water.vx[i],
+                    vy: water.vy[i],
+                    spacing: m / (rho * along),
+                    gate_depth,
+                    buffer_spacing: m / (dpd * gate_depth * along),
+                    density_per_depth: dpd,
+                });
+            }
+        }
+        edge
+    }
+
+    /// The width of the segment each row slot stands for (1D: 1, the width is in the density).
+    fn slot_width(&self, dim: u8) -> f64 {
+        if dim == 1 {
+            1.0
+        } else {
+            self.width / self.row.len().max(1) as f64
+        }
+    }
+
     /// The row slot nearest a foot `f` along the segment (a fraction from `project`).
     fn nearest_slot(&self, f: f64) -> Option<usize> {
         (0..self.slot_f.len()).min_by(|&a, &b| {
@@ -1174,7 +1241,7 @@ impl OpenBoundary {
         dim: u8,
     ) -> Seed {
         let k = self.row.len();
-        let along = if dim == 1 { 1.0 } else { self.width / k as f64 };
+        let along = self.slot_width(dim);
         let rows = volumes.len();
         let mut e = Seed {
             x: Vec::with_capacity(rows * k),

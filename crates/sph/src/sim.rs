@@ -61,6 +61,11 @@ pub struct Params {
 pub struct Simulation {
     pub(crate) params: Params,
     kernel: CubicSpline,
+    /// The pressure term g / (2 ρw Ω) of water on a regular lattice at the initial smoothing
+    /// ratio: the buffers beyond inflow and level edges stand on such lattices, and must push
+    /// as the water they continue does (Ω is 1.02 in 1D and 0.99 in 2D at h = 1.2 spacings;
+    /// taken as 1, a level edge held the water inside about 1 % deep in 1D).
+    buffer_pressure: f64,
     pub(crate) bed: BedSurface,
     manning: ManningField,
     pub(crate) domain: Domain,
@@ -151,6 +156,23 @@ pub(crate) struct Seed {
     pub density: Vec<f64>,
 }
 
+/// The grad-h factor Ω = α / (D ρ) of a particle inside a regular lattice of unit spacing and
+/// unit mass with h = `ratio` (scale-free: any spacing gives the same).
+fn lattice_omega(kernel: &CubicSpline, dim: u8, ratio: f64) -> f64 {
+    let reach = (2.0 * ratio).ceil() as i32;
+    let (mut sum, mut alpha) = (0.0, 0.0);
+    let cross = if dim == 1 { 0..=0 } else { -reach..=reach };
+    for i in -reach..=reach {
+        for j in cross.clone() {
+            let r = norm(i as f64, j as f64);
+            let (w, dw) = kernel.at(ratio).w_and_dw(r);
+            sum += w;
+            alpha -= r * dw;
+        }
+    }
+    (alpha / (dim as f64 * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
+}
+
 impl Simulation {
     pub(crate) fn new(prepared: &Prepared, params: Params, seed: Seed) -> Simulation {
         let dim = params.dim;
@@ -159,8 +181,14 @@ impl Simulation {
         let open = OpenBoundaries::of(prepared, &domain, params.spacing_m);
         let walls = Walls::of(&domain, 2.0 * h0 * SEARCH_MARGIN, &open.edges());
         let n = seed.x.len();
+        let kernel = CubicSpline::new(dim);
+        let buffer_pressure = GRAVITY
+            / (2.0
+                * params.density_per_depth
+                * lattice_omega(&kernel, dim, params.smoothing_ratio));
         let mut sim = Simulation {
-            kernel: CubicSpline::new(dim),
+            kernel,
+            buffer_pressure,
             bed: BedSurface::new(&prepared.bed),
             manning: prepared.manning.clone(),
             domain,
@@ -220,7 +248,7 @@ impl Simulation {
                 (0..n).map(|i| sim.bed.sample(sim.x[i], sim.y[i])).collect();
             let slopes: Vec<[f64; 2]> = samples.iter().map(|b| [b.dz_dx, b.dz_dy]).collect();
             let bed_z: Vec<f64> = samples.iter().map(|b| b.z).collect();
-            let pressure = vec![GRAVITY / (2.0 * sim.params.density_per_depth); n];
+            let pressure = vec![sim.buffer_pressure; n];
             let source = crate::boundaries::OutfallSource {
                 vx: &sim.vx,
                 vy: &sim.vy,
@@ -237,6 +265,18 @@ impl Simulation {
                 &source,
                 2.0 * SEARCH_MARGIN * sim.params.smoothing_ratio,
             );
+            let keep = vec![true; n];
+            let water = crate::boundaries::LevelWaterSource {
+                x: &sim.x,
+                y: &sim.y,
+                vx: &sim.vx,
+                vy: &sim.vy,
+                mass: &sim.mass,
+                density: &sim.density,
+                keep: &keep,
+            };
+            sim.open
+                .seed_level_buffers(0.0, water, &sim.bed, sim.params.density_per_depth);
         }
         // ρ0 is the kernel sum at h0 on the initial lattice.
         sim.prepare_neighbours(0.0);
@@ -749,7 +789,7 @@ impl Simulation {
                     p.area.sqrt()
                 };
             self.smoothing_length.push(h);
-            self.pressure.push(GRAVITY / (2.0 * dpd));
+            self.pressure.push(self.buffer_pressure);
             self.signal_speed.push(0.0);
             self.volume.push(0.0);
             self.velocity_gradient.push([0.0; 4]);

@@ -77,6 +77,55 @@ fn free_outflow_does_not_reflect_uniform_flow() {
     );
 }
 
+/// A level edge holds the water next to it at its stage, at rest and in a steady subcritical
+/// flow through it (flat, frictionless, 1 m deep, 300 m; 0.5 m spacing): after 35 s, over the
+/// last 100 m (which nothing from the inflow end has reached yet), the depth and the depth next
+/// to the edge within 0.3 % of the stage, the velocity within 1 % of the inflow's. (The buffer
+/// pushed with Ω = 1 where water on a lattice has Ω = 1.02 in 1D: the water inside stood
+/// 0.8–1.2 % deep.)
+#[test]
+fn level_edge_holds_its_stage_at_rest_and_in_flow() {
+    for u in [0.0, 0.5, 2.0] {
+        let inflow = if u > 0.0 {
+            format!(r#"{{"type":"inflow","x":0,"discharge":[[0,{u}]],"velocity_m_s":{u}}},"#)
+        } else {
+            String::new()
+        };
+        let json = format!(
+            r#"{{"version":1,"dimensions":1,"duration_s":35,
+            "terrain":{{"plane":{{"extent":[0,300],"z0":0.0,"slope_x":0,"slope_y":0}}}},
+            "channel":{{"width_m":1.0}}, "manning":0.0,
+            "initial_water":[{{"box":[0,300],"depth":1.0,"velocity":[{u}]}}],
+            "boundaries":[{inflow}{{"type":"level","x":300,"level":[[0,1.0]]}}],
+            "numerics":{{"particle_spacing_m":0.5}}}}"#
+        );
+        let sim = simulate(&json, 35.0, 1);
+        let xs: Vec<f64> = (200..300).map(|k| k as f64 + 0.5).collect();
+        let states: Vec<(f64, f64)> = xs
+            .iter()
+            .map(|&x| {
+                let (d, v, _) = sim.probe(x, 0.0).expect("wet");
+                (d, v)
+            })
+            .collect();
+        let mean = states.iter().map(|s| s.0).sum::<f64>() / states.len() as f64;
+        let edge = states[states.len() - 3..].iter().map(|s| s.0).sum::<f64>() / 3.0;
+        let worst_v = states.iter().map(|s| (s.1 - u).abs()).fold(0.0, f64::max);
+        println!(
+            "u {u}: mean depth {mean:.5}, next to the edge {edge:.5}, worst |v - u| {worst_v:.2e}"
+        );
+        assert!((mean - 1.0).abs() <= 3e-3, "u {u}: mean depth {mean}");
+        assert!(
+            (edge - 1.0).abs() <= 3e-3,
+            "u {u}: depth next to the edge {edge}"
+        );
+        assert!(
+            worst_v <= 0.01 * u.max(0.5),
+            "u {u}: |v - u| up to {worst_v}"
+        );
+    }
+}
+
 /// A level boundary fills a basin and drains it. The level next to it follows the stage within
 /// 5 cm at every moment (sampled every 5 s), and once the stage has held for 150 s the level at the far end,
 /// averaged over the next 150 s (a seiche period is 4 L / √(g d) ≈ 150 s), is the stage within
