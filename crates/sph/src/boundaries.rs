@@ -67,6 +67,11 @@ pub(crate) struct OpenBoundary {
     row: Vec<[f64; 2]>,
     /// The row slots' feet along the segment (fractions, as `project` gives them).
     slot_f: Vec<f64>,
+    /// 2D: the walls that meet the segment at its ends (a corner), as lines through the end
+    /// with their normal into the domain. What stands beyond the edge (buffer, outfall) is
+    /// mirrored across them, as the water inside is: otherwise the water in the corner sees a
+    /// quarter of its kernel empty, stands low and runs out.
+    side_walls: Vec<([f64; 2], [f64; 2])>,
     /// Mean bed elevation under the row.
     bed_z: f64,
     /// Downhill slope of the bed into the domain.
@@ -267,6 +272,7 @@ struct SlotWater {
 }
 
 /// A point of an inflow's or a level boundary's buffer.
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct BufferPoint {
     pub x: f64,
     pub y: f64,
@@ -276,6 +282,8 @@ pub(crate) struct BufferPoint {
     pub area: f64,
     pub vx: f64,
     pub vy: f64,
+    /// The boundary it stands beyond.
+    pub boundary: u16,
 }
 
 impl OpenBoundaries {
@@ -366,6 +374,7 @@ impl OpenBoundaries {
                     inward,
                     width,
                     slot_f: Vec::new(),
+                    side_walls: Vec::new(),
                     row,
                     bed_z,
                     bed_slope,
@@ -382,6 +391,9 @@ impl OpenBoundaries {
                     .iter()
                     .map(|p| open.project(p[0], p[1]).1)
                     .collect();
+                if dim == 2 {
+                    open.side_walls = side_walls(domain, a, b, inward, spacing);
+                }
                 if let Kind::Inflow { discharge, .. } = &open.kind {
                     let peak = discharge.iter().map(|p| p[1]).fold(0.0, f64::max);
                     let peak_time = discharge
@@ -560,6 +572,7 @@ impl OpenBoundaries {
                             area: e.mass / (e.density_per_depth * depth),
                             vx: e.vx,
                             vy: e.vy,
+                            boundary: k as u16,
                         });
                     }
                     back += e.buffer_spacing;
@@ -600,8 +613,23 @@ impl OpenBoundaries {
                         area,
                         vx: velocity[0],
                         vy: velocity[1],
+                        boundary: k as u16,
                     });
                 }
+            }
+        }
+        // Their images across the walls at the segments' ends.
+        let own = points.len();
+        for i in 0..own {
+            let o = &self.list[points[i].boundary as usize];
+            if o.side_walls.is_empty() {
+                continue;
+            }
+            let p = &points[i];
+            let images: Vec<_> = o.side_images(p.x, p.y, p.vx, p.vy, reach).collect();
+            for (x, y, vx, vy) in images {
+                let p = &points[i];
+                points.push(BufferPoint { x, y, vx, vy, ..*p });
             }
         }
         points
@@ -706,6 +734,36 @@ fn inward_normal(domain: &Domain, a: [f64; 2], b: [f64; 2], spacing: f64) -> [f6
     } else {
         [-left[0], -left[1]]
     }
+}
+
+/// The walls that meet segment a–b at its ends: where the domain does not go on beyond an end
+/// along the segment, a wall turns there, through the end, with its normal into the domain
+/// along the segment.
+fn side_walls(
+    domain: &Domain,
+    a: [f64; 2],
+    b: [f64; 2],
+    inward: [f64; 2],
+    spacing: f64,
+) -> Vec<([f64; 2], [f64; 2])> {
+    let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
+    let len = (tx * tx + ty * ty).sqrt();
+    if len <= 0.0 {
+        return Vec::new();
+    }
+    let t = [tx / len, ty / len];
+    let mut walls = Vec::new();
+    for (end, along) in [(a, t), (b, [-t[0], -t[1]])] {
+        // Just beyond the end, half a spacing inside: in the domain if the edge goes on.
+        let probe = [
+            end[0] - 0.5 * spacing * along[0] + 0.5 * spacing * inward[0],
+            end[1] - 0.5 * spacing * along[1] + 0.5 * spacing * inward[1],
+        ];
+        if !domain.contains(probe[0], probe[1]) {
+            walls.push((end, along));
+        }
+    }
+    walls
 }
 
 impl Simulation {
@@ -1108,6 +1166,30 @@ impl OpenBoundary {
         edge
     }
 
+    /// The mirror images across the walls at the segment's ends of a point beyond the edge
+    /// within `reach` of them: (x, y, vx, vy) each.
+    pub(crate) fn side_images(
+        &self,
+        x: f64,
+        y: f64,
+        vx: f64,
+        vy: f64,
+        reach: f64,
+    ) -> impl Iterator<Item = (f64, f64, f64, f64)> + '_ {
+        self.side_walls.iter().filter_map(move |&(p, n)| {
+            let d = (x - p[0]) * n[0] + (y - p[1]) * n[1];
+            let vn = vx * n[0] + vy * n[1];
+            (d >= 0.0 && d < reach).then(|| {
+                (
+                    x - 2.0 * d * n[0],
+                    y - 2.0 * d * n[1],
+                    vx - 2.0 * vn * n[0],
+                    vy - 2.0 * vn * n[1],
+                )
+            })
+        })
+    }
+
     /// The width of the segment each row slot stands for (1D: 1, the width is in the density).
     fn slot_width(&self, dim: u8) -> f64 {
         if dim == 1 {
@@ -1303,6 +1385,7 @@ mod tests {
             width: 10.0,
             row: (0..5).map(|j| [0.0, 1.0 + 2.0 * j as f64]).collect(),
             slot_f: Vec::new(),
+            side_walls: Vec::new(),
             bed_z: 0.0,
             bed_slope: 0.0,
             manning: 0.0,

@@ -797,23 +797,31 @@ impl Simulation {
             self.bed_z.push(p.bed_z);
         }
         // And the outfalls of free edges.
+        // And the outfalls of free edges, with their images across the walls at the edges'
+        // ends.
         let out = &self.open.outfall;
         for k in 0..out.x.len() {
             let (mass, density) = (out.mass[k], out.density[k]);
-            self.x.push(out.x[k]);
-            self.y.push(out.y[k]);
-            self.ux.push(out.vx[k]);
-            self.uy.push(out.vy[k]);
-            self.mass.push(mass);
-            self.density.push(density);
-            self.smoothing_length.push(out.smoothing_length[k]);
-            self.pressure.push(out.pressure[k]);
-            self.signal_speed.push(0.0);
-            self.volume.push(0.0);
-            self.velocity_gradient.push([0.0; 4]);
-            self.search_radius
-                .push(2.0 * SEARCH_MARGIN * out.smoothing_length[k]);
-            self.bed_z.push(out.bed_z[k]);
+            let edge = &self.open.list[out.boundary[k] as usize];
+            let images = edge.side_images(out.x[k], out.y[k], out.vx[k], out.vy[k], reach);
+            for (x, y, vx, vy) in
+                std::iter::once((out.x[k], out.y[k], out.vx[k], out.vy[k])).chain(images)
+            {
+                self.x.push(x);
+                self.y.push(y);
+                self.ux.push(vx);
+                self.uy.push(vy);
+                self.mass.push(mass);
+                self.density.push(density);
+                self.smoothing_length.push(out.smoothing_length[k]);
+                self.pressure.push(out.pressure[k]);
+                self.signal_speed.push(0.0);
+                self.volume.push(0.0);
+                self.velocity_gradient.push([0.0; 4]);
+                self.search_radius
+                    .push(2.0 * SEARCH_MARGIN * out.smoothing_length[k]);
+                self.bed_z.push(out.bed_z[k]);
+            }
         }
     }
 
@@ -1341,6 +1349,16 @@ impl<'a> FrictionModel<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Ω on a regular lattice at h = 1.2 spacings (the buffers' pressure term): the grad-h
+    /// factor of the cubic spline, summed directly (1D: 1.0205, 2D: 0.9910).
+    #[test]
+    fn lattice_omega_of_the_cubic_spline() {
+        let one = lattice_omega(&CubicSpline::new(1), 1, 1.2);
+        let two = lattice_omega(&CubicSpline::new(2), 2, 1.2);
+        assert!((one - 1.0205).abs() < 1e-4, "1D {one}");
+        assert!((two - 0.9910).abs() < 1e-4, "2D {two}");
+    }
 
     /// 2D parameters for the friction tests.
     fn params_2d() -> Params {

@@ -126,6 +126,37 @@ fn level_edge_holds_its_stage_at_rest_and_in_flow() {
     }
 }
 
+/// 2D: a lake at rest against a level edge at its own level (a 5 m wide channel, walls along
+/// its sides, 0.5 m spacing) stays at rest: after 30 s every velocity along the centre line
+/// within 5 mm/s (reached: 0.5 mm/s) and the depth half a spacing from the edge within 0.5 %
+/// of the stage (reached: 0.35 %, the kernel's seam with the buffer). (Without the
+/// buffer's images across the side walls, the water in the corners saw a quarter of its kernel
+/// empty: the lake ran out at 3 cm/s and stood 1 % low.)
+#[test]
+fn level_edge_between_walls_keeps_a_lake_at_rest() {
+    let json = r#"{"version":1,"dimensions":2,"duration_s":30,
+        "terrain":{"plane":{"extent":[0,0,90,5],"z0":0.0,"slope_x":0,"slope_y":0}},
+        "manning":0.0,
+        "initial_water":[{"box":[0,0,90,5],"depth":1.0}],
+        "boundaries":[{"type":"level","segment":[[90,0],[90,5]],"level":[[0,1.0]]}],
+        "numerics":{"particle_spacing_m":0.5}}"#;
+    let sim = simulate(json, 30.0, 2);
+    let mut worst_v: f64 = 0.0;
+    for k in 0..90 {
+        let x = k as f64 + 0.25;
+        for y in [0.25, 2.5, 4.75] {
+            let (_, vx, vy) = sim.probe(x, y).expect("wet");
+            worst_v = worst_v.max(vx.hypot(vy));
+        }
+    }
+    let edge = sim.probe(89.5, 2.5).expect("wet").0;
+    println!(
+        "lake against a level edge: max |v| {worst_v:.2e} m/s, depth next to the edge {edge:.5}"
+    );
+    assert!(worst_v <= 5e-3, "max |v| {worst_v}");
+    assert!((edge - 1.0).abs() <= 5e-3, "depth next to the edge {edge}");
+}
+
 /// A level boundary fills a basin and drains it. The level next to it follows the stage within
 /// 5 cm at every moment (sampled every 5 s), and once the stage has held for 150 s the level at the far end,
 /// averaged over the next 150 s (a seiche period is 4 L / √(g d) ≈ 150 s), is the stage within
