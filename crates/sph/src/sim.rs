@@ -91,14 +91,9 @@ pub struct Simulation {
     /// heavier neighbours at the end of the last step (0: none; see `update_smoothing_floor`).
     smoothing_floor: Vec<f64>,
     pub(crate) pressure: Vec<f64>,
-    /// Signal speed c + |u| of each point, for the stabilisation.
-    signal_speed: Vec<f64>,
-    /// Volume m / ρ of each point (area in 2D, length in 1D), after the density.
-    volume: Vec<f64>,
-    /// The kernel factors 1 / h and σ / h^(D+1) of each point, after the density: the force
-    /// pass multiplies by its neighbours' instead of dividing by their h.
-    kernel_inv_h: Vec<f64>,
-    kernel_dw_norm: Vec<f64>,
+    /// What the gradient and force passes read of each point (fluid and ghost), packed, after
+    /// the density (see [`PairPoint`]).
+    pair_points: Vec<PairPoint>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
     /// R^{4/3} of each fluid particle for the friction (R the hydraulic radius), and whether
@@ -184,10 +179,7 @@ impl Simulation {
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
-            signal_speed: vec![0.0; n],
-            volume: vec![0.0; n],
-            kernel_inv_h: vec![0.0; n],
-            kernel_dw_norm: vec![0.0; n],
+            pair_points: Vec::new(),
             velocity_gradient: vec![[0.0; 4]; n],
             friction_radius_power: Vec::new(),
             friction_radius_valid: false,
@@ -527,10 +519,6 @@ impl Simulation {
             &mut self.pressure,
             &mut self.search_radius,
             &mut self.bed_z,
-            &mut self.signal_speed,
-            &mut self.volume,
-            &mut self.kernel_inv_h,
-            &mut self.kernel_dw_norm,
         ] {
             v.truncate(n);
         }
@@ -586,8 +574,6 @@ impl Simulation {
         self.scratch_f64 = scratch;
         self.scratch_u32 = scratch_id;
         self.pressure.resize(n, 0.0);
-        self.signal_speed.resize(n, 0.0);
-        self.volume.resize(n, 0.0);
         self.velocity_gradient.resize(n, [0.0; 4]);
         let bed = &self.bed;
         let (x, y) = (&self.x, &self.y);
@@ -722,8 +708,6 @@ impl Simulation {
                 self.density.push(self.density[s]);
                 self.smoothing_length.push(self.smoothing_length[s]);
                 self.pressure.push(0.0);
-                self.signal_speed.push(0.0);
-                self.volume.push(0.0);
                 self.velocity_gradient.push([0.0; 4]);
                 self.search_radius.push(self.search_radius[s]);
                 self.bed_z.push(bed_z);
@@ -750,8 +734,6 @@ impl Simulation {
                 };
             self.smoothing_length.push(h);
             self.pressure.push(GRAVITY / (2.0 * dpd));
-            self.signal_speed.push(0.0);
-            self.volume.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius.push(2.0 * h);
             self.bed_z.push(p.bed_z);
@@ -768,8 +750,6 @@ impl Simulation {
             self.density.push(density);
             self.smoothing_length.push(out.smoothing_length[k]);
             self.pressure.push(out.pressure[k]);
-            self.signal_speed.push(0.0);
-            self.volume.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius
                 .push(2.0 * SEARCH_MARGIN * out.smoothing_length[k]);
@@ -877,39 +857,46 @@ impl Simulation {
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
     }
 
-    /// Signal speed c + |u|, volume m / ρ and kernel factors of every point (ghosts included:
-    /// a mirror keeps |u|).
+    /// The packed record of every point (ghosts included: a mirror keeps |u|) for the gradient
+    /// and force passes: positions, velocities, smoothing length and kernel factors, signal
+    /// speed c + |u|, density, mass, pressure term, volume m / ρ and bed elevation.
     #[inline(never)]
-    fn compute_signal_speeds(&mut self) {
+    fn compute_pair_points(&mut self) {
         let g = GRAVITY;
         let dpd = self.params.density_per_depth;
         let kernel = self.kernel;
-        let (density, ux, uy, mass, h) = (
-            &self.density,
-            &self.ux,
-            &self.uy,
-            &self.mass,
-            &self.smoothing_length,
-        );
         let total = self.x.len();
-        self.signal_speed.resize(total, 0.0);
-        self.volume.resize(total, 0.0);
-        self.kernel_inv_h.resize(total, 0.0);
-        self.kernel_dw_norm.resize(total, 0.0);
-        (
-            &mut self.signal_speed[..],
-            &mut self.volume[..],
-            &mut self.kernel_inv_h[..],
-            &mut self.kernel_dw_norm[..],
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(j, (c, v, inv_h, dw_norm))| {
-                *c = (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]);
-                *v = mass[j] / density[j];
+        let (x, y, ux, uy, density, mass, h, pressure, bed_z) = (
+            &self.x[..total],
+            &self.y[..total],
+            &self.ux[..total],
+            &self.uy[..total],
+            &self.density[..total],
+            &self.mass[..total],
+            &self.smoothing_length[..total],
+            &self.pressure[..total],
+            &self.bed_z[..total],
+        );
+        self.pair_points.clear();
+        self.pair_points
+            .par_extend((0..total).into_par_iter().map(|j| {
                 let at = kernel.at(h[j]);
-                (*inv_h, *dw_norm) = (at.inv_h(), at.dw_norm());
-            });
+                PairPoint {
+                    x: x[j],
+                    y: y[j],
+                    ux: ux[j],
+                    uy: uy[j],
+                    h: h[j],
+                    inv_h: at.inv_h(),
+                    dw_norm: at.dw_norm(),
+                    signal_speed: (g * density[j] / dpd).sqrt() + norm(ux[j], uy[j]),
+                    density: density[j],
+                    mass: mass[j],
+                    pressure: pressure[j],
+                    volume: mass[j] / density[j],
+                    bed_z: bed_z[j],
+                }
+            }));
     }
 
     /// Corrected SPH velocity gradients for the MUSCL limiter: ∇u_i = B_i⁻¹ Σ V_j (u_j − u_i) ∇W,
@@ -919,22 +906,14 @@ impl Simulation {
     /// dropping the search margin: each particle edits only its own list.
     #[inline(never)]
     fn compute_velocity_gradients(&mut self) {
-        self.compute_signal_speeds();
+        self.compute_pair_points();
         if self.params.stabilization != Stabilization::LaxFriedrichsMuscl {
             return;
         }
         let n = self.n;
         let kernel = self.kernel;
         let one_d = self.params.dim == 1;
-        let total = self.x.len();
-        let (x, y, ux, uy, volume, h) = (
-            &self.x[..total],
-            &self.y[..total],
-            &self.ux[..total],
-            &self.uy[..total],
-            &self.volume[..total],
-            &self.smoothing_length[..total],
-        );
+        let points = &self.pair_points[..];
         self.velocity_gradient[..n]
             .par_chunks_mut(CHUNK)
             .zip(self.lists.blocks.par_iter_mut())
@@ -942,14 +921,15 @@ impl Simulation {
             .for_each(|(c, (grads, block))| {
                 for (k, grad) in grads.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    let hi = h[i];
+                    let pi = &points[i];
+                    let hi = pi.h;
                     let at = kernel.at(hi);
-                    let (xi, yi, ui, vi) = (x[i], y[i], ux[i], uy[i]);
+                    let (xi, yi, ui, vi) = (pi.x, pi.y, pi.ux, pi.uy);
                     let mut b = [0.0; 4];
                     let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
                     block.retain(k, |j| {
-                        let j = j as usize;
-                        let (dx, dy) = (xi - x[j], yi - y[j]);
+                        let pj = &points[j as usize];
+                        let (dx, dy) = (xi - pj.x, yi - pj.y);
                         let r2 = dx * dx + dy * dy;
                         let r = r2.sqrt();
                         if r == 0.0 {
@@ -958,19 +938,19 @@ impl Simulation {
                         if r < 2.0 * hi {
                             let f = at.dw_dr_over_r(r, 1.0 / r);
                             let (wx, wy) = (f * dx, f * dy);
-                            let v = volume[j];
+                            let v = pj.volume;
                             b[0] -= v * wx * dx;
                             b[1] -= v * wx * dy;
                             b[2] -= v * wy * dx;
                             b[3] -= v * wy * dy;
-                            let (du, dv) = (ux[j] - ui, uy[j] - vi);
+                            let (du, dv) = (pj.ux - ui, pj.uy - vi);
                             gu[0] += v * du * wx;
                             gu[1] += v * du * wy;
                             gv[0] += v * dv * wx;
                             gv[1] += v * dv * wy;
                             true
                         } else {
-                            r < 2.0 * h[j]
+                            r < 2.0 * pj.h
                         }
                     });
                     *grad = if one_d {
@@ -1022,48 +1002,40 @@ impl Simulation {
         let stabilization = self.params.stabilization;
         // Every point array cut to one length: one bounds check per neighbour serves them all.
         let total = self.x.len();
-        let (bed_z, volume) = (&self.bed_z[..total], &self.volume[..total]);
-        let (inv_h, dw_norm) = (&self.kernel_inv_h[..total], &self.kernel_dw_norm[..total]);
-        let (x, y, ux, uy, mass, density, h, pressure, grad, lists, bed, signal_speed) = (
-            &self.x[..total],
-            &self.y[..total],
-            &self.ux[..total],
-            &self.uy[..total],
-            &self.mass[..total],
-            &self.density[..total],
-            &self.smoothing_length[..total],
-            &self.pressure[..total],
+        let (points, grad, lists, bed) = (
+            &self.pair_points[..total],
             &self.velocity_gradient[..total],
             &self.lists,
             &self.bed_under,
-            &self.signal_speed[..total],
         );
         (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..])
             .into_par_iter()
             .enumerate()
             .for_each(|(i, (ax, ay, drho))| {
-                let (hi, pi) = (h[i], pressure[i]);
+                let me = &points[i];
+                let (hi, pi) = (me.h, me.pressure);
                 let at_i = kernel.at(hi);
-                let (xi, yi, ui, vi) = (x[i], y[i], ux[i], uy[i]);
-                let (ci, rho_i, bi) = (signal_speed[i], density[i], bed_z[i]);
+                let (xi, yi, ui, vi) = (me.x, me.y, me.ux, me.uy);
+                let (ci, rho_i, bi) = (me.signal_speed, me.density, me.bed_z);
                 let gi = grad[i];
                 let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
                 let (mut bx, mut by) = (0.0, 0.0);
                 for &j in lists.of(i) {
                     let j = j as usize;
-                    let (dx, dy) = (xi - x[j], yi - y[j]);
+                    let nb = &points[j];
+                    let (dx, dy) = (xi - nb.x, yi - nb.y);
                     let r2 = dx * dx + dy * dy;
                     let r = r2.sqrt();
-                    let hj = h[j];
+                    let hj = nb.h;
                     if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
                         continue;
                     }
                     let inv_r = 1.0 / r;
                     let fi = at_i.dw_dr_over_r(r, inv_r);
-                    let fj = gradient_factor(inv_h[j], dw_norm[j], r, inv_r);
-                    let (du, dv) = (ui - ux[j], vi - uy[j]);
-                    let signal = ci.max(signal_speed[j]);
-                    let mean_density = 0.5 * (rho_i + density[j]);
+                    let fj = gradient_factor(nb.inv_h, nb.dw_norm, r, inv_r);
+                    let (du, dv) = (ui - nb.ux, vi - nb.uy);
+                    let signal = ci.max(nb.signal_speed);
+                    let mean_density = 0.5 * (rho_i + nb.density);
                     let eta = 0.1 * 0.5 * (hi + hj);
                     let pi_ij = match stabilization {
                         Stabilization::LaxFriedrichsMuscl => {
@@ -1098,11 +1070,11 @@ impl Simulation {
                             }
                         }
                     };
-                    let (mj, pj) = (mass[j], pressure[j]);
+                    let (mj, pj) = (nb.mass, nb.pressure);
                     let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
                     tx += coef * dx;
                     ty += coef * dy;
-                    let bed_coef = dpd * volume[j] * (bed_z[j] - bi) * (pi * fi + pj * fj);
+                    let bed_coef = dpd * nb.volume * (nb.bed_z - bi) * (pi * fi + pj * fj);
                     bx += bed_coef * dx;
                     by += bed_coef * dy;
                     dr += mj * (du * dx + dv * dy) * fi;
@@ -1199,6 +1171,31 @@ impl Simulation {
             Pass::Forces => self.compute_forces(),
         }
     }
+}
+
+/// What the gradient and force passes read of a point j, in one record: the neighbour loops
+/// then gather from one array (one base register, one or two cache lines per neighbour)
+/// instead of thirteen, which left the loop spilling and reloading array pointers.
+#[derive(Debug, Clone, Copy, Default)]
+struct PairPoint {
+    x: f64,
+    y: f64,
+    ux: f64,
+    uy: f64,
+    h: f64,
+    /// The kernel factors 1 / h and σ / h^(D+1): the force pass multiplies by its neighbours'
+    /// instead of dividing by their h.
+    inv_h: f64,
+    dw_norm: f64,
+    /// c + |u|, for the stabilisation.
+    signal_speed: f64,
+    density: f64,
+    mass: f64,
+    /// The pressure term g / (2 ρ* Ω).
+    pressure: f64,
+    /// m / ρ (area in 2D, length in 1D).
+    volume: f64,
+    bed_z: f64,
 }
 
 /// |(x, y)|. `f64::hypot` guards against overflow that cannot happen here, at several times
