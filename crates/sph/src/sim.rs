@@ -793,15 +793,22 @@ impl Simulation {
                 let h_floor = floor[i].min(h_limit);
                 let reach = 2.0 * h_limit;
                 let (xi, yi) = (x[i], y[i]);
-                PAIRS.with_borrow_mut(|pairs| {
-                    pairs.clear();
-                    for &j in lists.of(i) {
+                PAIRS.with_borrow_mut(|buffer| {
+                    // Every candidate is written and the write position advances only for
+                    // those within reach (nearly all): no `push` and its capacity test.
+                    let list = lists.of(i);
+                    if buffer.len() < list.len() {
+                        buffer.resize(list.len(), (0.0, 0.0));
+                    }
+                    let slots = &mut buffer[..list.len()];
+                    let mut kept = 0;
+                    for &j in list {
                         let j = j as usize;
                         let r = norm(xi - x[j], yi - y[j]);
-                        if r < reach {
-                            pairs.push((r, mass[j]));
-                        }
+                        slots[kept] = (r, mass[j]);
+                        kept += (r < reach) as usize;
                     }
+                    let pairs = &slots[..kept];
                     let mut rho = *rho_out;
                     let mut h;
                     let (mut sum, mut alpha);
@@ -813,7 +820,7 @@ impl Simulation {
                         let at = kernel.at(h);
                         (sum, alpha) = (0.0, 0.0);
                         // Beyond the support W and ∂W/∂r are zero: no test per pair.
-                        for &(r, m) in pairs.iter() {
+                        for &(r, m) in pairs {
                             let (w, dw) = at.w_and_dw(r);
                             sum += m * w;
                             alpha -= m * r * dw;
