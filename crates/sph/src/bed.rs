@@ -191,8 +191,10 @@ fn grid(g: &Grid, full_stencil: &[bool], x: f64, y: f64) -> BedSample {
     // Node coordinates: node (i, j) is the centre of cell (col i, row-from-south j).
     let u = ((x - g.x0) / cs - 0.5).clamp(0.0, (g.ncols - 1) as f64);
     let v = ((y - g.y0) / cs - 0.5).clamp(0.0, (g.nrows - 1) as f64);
-    let i = (u.floor() as usize).min(g.ncols.saturating_sub(2));
-    let j = (v.floor() as usize).min(g.nrows.saturating_sub(2));
+    // u, v >= 0 (or NaN, which both forms take to 0): truncation is the floor, without the
+    // call `f64::floor` is on x86-64 without SSE4.1.
+    let i = (u as usize).min(g.ncols.saturating_sub(2));
+    let j = (v as usize).min(g.nrows.saturating_sub(2));
     let (tx, ty) = (u - i as f64, v - j as f64);
     if full_stencil.get(j * g.ncols + i) == Some(&true) {
         return grid_fast(g, i, j, tx, ty);

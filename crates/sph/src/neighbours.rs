@@ -257,11 +257,13 @@ impl PointIndex {
             return;
         }
         for (i, &r) in radius.iter().enumerate() {
-            let level = if r <= cell_size {
-                0
-            } else {
-                ((r / cell_size).log2().ceil() as usize).min(30)
-            };
+            // The smallest k with r <= c 2^k (at most 30), by doubling: exact, where
+            // ceil(log2(r / c)) (two calls into libm per point) could round across a level.
+            let (mut level, mut level_reach) = (0, cell_size);
+            while r > level_reach && level < 30 {
+                level += 1;
+                level_reach *= 2.0;
+            }
             if self.members.len() <= level {
                 self.members.resize(level + 1, Vec::new());
             }

@@ -260,15 +260,53 @@ pub(crate) struct ExtentGrids {
     /// The points whose support reaches each band (CSR).
     band_start: Vec<u32>,
     band_points: Vec<u32>,
+    /// The first and last band each point's support reaches (first > last: none), found once
+    /// for the counting and the filling pass.
+    point_bands: Vec<(u32, u32)>,
 }
 
 /// The cells whose centres lie within [a - r, a + r] along one axis, as an inclusive range of
 /// indices from the grid's origin `o` (cells of size `cs`, `n` of them); `None` if none.
 #[inline]
 fn centres_within(a: f64, r: f64, o: f64, cs: f64, n: usize) -> Option<(usize, usize)> {
-    let lo = ((a - r - o) / cs - 0.5).ceil().max(0.0);
-    let hi = ((a + r - o) / cs - 0.5).floor().min(n as f64 - 1.0);
+    let lo = ceil((a - r - o) / cs - 0.5).max(0.0);
+    let hi = floor((a + r - o) / cs - 0.5).min(n as f64 - 1.0);
     (lo <= hi).then_some((lo as usize, hi as usize))
+}
+
+/// Beyond this magnitude every f64 is an integer.
+const INTEGRAL: f64 = 4_503_599_627_370_496.0;
+
+/// `f64::floor`, inline: without SSE4.1 (the x86-64 baseline) `floor` and `ceil` are calls into
+/// a software routine, and the grids made several per point and per row every step (about 2 %
+/// of a thin-film run). Exact: the same value, up to the sign of a zero.
+#[inline(always)]
+fn floor(v: f64) -> f64 {
+    if v.abs() < INTEGRAL {
+        let t = v as i64 as f64;
+        if t > v {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        v
+    }
+}
+
+/// `f64::ceil`, inline (see [`floor`]).
+#[inline(always)]
+fn ceil(v: f64) -> f64 {
+    if v.abs() < INTEGRAL {
+        let t = v as i64 as f64;
+        if t < v {
+            t + 1.0
+        } else {
+            t
+        }
+    } else {
+        v
+    }
 }
 
 impl ExtentGrids {
@@ -291,6 +329,7 @@ impl ExtentGrids {
             band_rows,
             band_start: Vec::new(),
             band_points: Vec::new(),
+            point_bands: Vec::new(),
         }
     }
 
@@ -319,14 +358,18 @@ impl ExtentGrids {
             centres_within(sim.x[j], r, gx0, cs, ncols)?;
             Some((rows.0 / band_rows, rows.1 / band_rows))
         };
+        let mut point_bands = std::mem::take(&mut self.point_bands);
+        point_bands.clear();
+        point_bands.extend((0..points).map(|j| match reach(j) {
+            Some((b0, b1)) => (b0 as u32, b1 as u32),
+            None => (1, 0),
+        }));
         let mut start = std::mem::take(&mut self.band_start);
         start.clear();
         start.resize(bands + 1, 0);
-        for j in 0..points {
-            if let Some((b0, b1)) = reach(j) {
-                for b in b0..=b1 {
-                    start[b + 1] += 1;
-                }
+        for &(b0, b1) in &point_bands {
+            for b in b0..=b1 {
+                start[b as usize + 1] += 1;
             }
         }
         for b in 0..bands {
@@ -336,14 +379,13 @@ impl ExtentGrids {
         listed.clear();
         listed.resize(start[bands] as usize, 0);
         let mut fill: Vec<u32> = start[..bands].to_vec();
-        for j in 0..points {
-            if let Some((b0, b1)) = reach(j) {
-                for b in b0..=b1 {
-                    listed[fill[b] as usize] = j as u32;
-                    fill[b] += 1;
-                }
+        for (j, &(b0, b1)) in point_bands.iter().enumerate() {
+            for b in b0 as usize..=b1 as usize {
+                listed[fill[b] as usize] = j as u32;
+                fill[b] += 1;
             }
         }
+        self.point_bands = point_bands;
 
         let kernel = sim.kernel();
         let (t, wet_depth) = (sim.t, self.wet_depth_m);
