@@ -1003,101 +1003,22 @@ impl Simulation {
     /// ∇b in the bracket is G/g for the same reason; K is the bed interpolant's Hessian.
     #[inline(never)]
     fn compute_forces(&mut self) {
-        let kernel = self.kernel;
-        let g = GRAVITY;
-        let dpd = self.params.density_per_depth;
-        let stabilization = self.params.stabilization;
-        // Every point array cut to one length: one bounds check per neighbour serves them all.
         let total = self.x.len();
-        let (points, grad, lists, bed) = (
-            &self.pair_points[..total],
-            &self.velocity_gradient[..total],
-            &self.lists,
-            &self.bed_under,
-        );
-        (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..])
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(i, (ax, ay, drho))| {
-                let me = &points[i];
-                let (hi, pi) = (me.h, me.pressure);
-                let at_i = kernel.at(hi);
-                let (xi, yi, ui, vi) = (me.x, me.y, me.ux, me.uy);
-                let (ci, rho_i, bi) = (me.signal_speed, me.density, me.bed_z);
-                let gi = grad[i];
-                let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
-                let (mut bx, mut by) = (0.0, 0.0);
-                for &j in lists.of(i) {
-                    let j = j as usize;
-                    let nb = &points[j];
-                    let (dx, dy) = (xi - nb.x, yi - nb.y);
-                    let r2 = dx * dx + dy * dy;
-                    let r = r2.sqrt();
-                    let hj = nb.h;
-                    if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
-                        continue;
-                    }
-                    let inv_r = 1.0 / r;
-                    let fi = at_i.dw_dr_over_r(r, inv_r);
-                    let fj = gradient_factor(nb.inv_h, nb.dw_norm, r, inv_r);
-                    let (du, dv) = (ui - nb.ux, vi - nb.uy);
-                    let signal = ci.max(nb.signal_speed);
-                    let mean_density = 0.5 * (rho_i + nb.density);
-                    let eta = 0.1 * 0.5 * (hi + hj);
-                    let pi_ij = match stabilization {
-                        Stabilization::LaxFriedrichsMuscl => {
-                            // δ (1 − φ), φ = (clamp(r_i, 0, 1) + clamp(r_j, 0, 1)) / 2 with
-                            // r = (∇u · x_ij) / δ. δ clamp(a / δ, 0, 1) is a clamped between
-                            // 0 and δ: the same limiter without a division.
-                            let limit = |di: [f64; 2], dj: [f64; 2], delta: f64| -> f64 {
-                                if delta.abs() < 1e-12 {
-                                    return 0.0;
-                                }
-                                let (lo, hi) = if delta > 0.0 {
-                                    (0.0, delta)
-                                } else {
-                                    (delta, 0.0)
-                                };
-                                let ai = di[0] * dx + di[1] * dy;
-                                let aj = dj[0] * dx + dj[1] * dy;
-                                delta - 0.5 * (ai.max(lo).min(hi) + aj.max(lo).min(hi))
-                            };
-                            let gj = grad[j];
-                            let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
-                            let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
-                            -signal * (su * dx + sv * dy) / (mean_density * (r2 + eta * eta).sqrt())
-                        }
-                        Stabilization::ArtificialViscosity => {
-                            let approach = du * dx + dv * dy;
-                            if approach < 0.0 {
-                                let mu = 0.5 * (hi + hj) * approach / (r2 + eta * eta);
-                                -ARTIFICIAL_VISCOSITY * signal * mu / mean_density
-                            } else {
-                                0.0
-                            }
-                        }
-                    };
-                    let (mj, pj) = (nb.mass, nb.pressure);
-                    let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
-                    tx += coef * dx;
-                    ty += coef * dy;
-                    let bed_coef = dpd * nb.volume * (nb.bed_z - bi) * (pi * fi + pj * fj);
-                    bx += bed_coef * dx;
-                    by += bed_coef * dy;
-                    dr += mj * (du * dx + dv * dy) * fi;
-                }
-
-                let b = &bed[i];
-                let (u, v) = (ui, vi);
-                let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
-                let (sx, sy) = (bx / g, by / g);
-                let slope2 = sx * sx + sy * sy;
-                let (nx, ny) = (tx + bx, ty + by);
-                let correction = (curvature - (nx * sx + ny * sy)) / (1.0 + slope2);
-                *ax = -nx - correction * sx;
-                *ay = -ny - correction * sy;
-                *drho = dr;
-            });
+        // Every point array cut to one length: one bounds check per neighbour serves them all.
+        let inputs = ForceInputs {
+            kernel: self.kernel,
+            dpd: self.params.density_per_depth,
+            points: &self.pair_points[..total],
+            grad: &self.velocity_gradient[..total],
+            lists: &self.lists,
+            bed: &self.bed_under,
+        };
+        let out = (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]);
+        // One pair loop per stabilisation, so the choice is not re-read for every pair.
+        match self.params.stabilization {
+            Stabilization::LaxFriedrichsMuscl => inputs.run::<true>(out),
+            Stabilization::ArtificialViscosity => inputs.run::<false>(out),
+        }
     }
 
     /// Velocity of point j (fluid or ghost) at the end of a step.
@@ -1177,6 +1098,125 @@ impl Simulation {
             Pass::VelocityGradients => self.compute_velocity_gradients(),
             Pass::Forces => self.compute_forces(),
         }
+    }
+}
+
+/// a clamped to [lo, hi] (lo <= hi), as `a.max(lo).min(hi)` for a not NaN: plain comparisons,
+/// one `maxsd` and one `minsd`, where `f64::max` and `f64::min` add a NaN fix-up of four
+/// instructions each (x86-64).
+#[inline(always)]
+fn between(a: f64, lo: f64, hi: f64) -> f64 {
+    let a = if a < lo { lo } else { a };
+    if a > hi {
+        hi
+    } else {
+        a
+    }
+}
+
+/// What the force pass reads (see [`Simulation::compute_forces`]).
+struct ForceInputs<'a> {
+    kernel: CubicSpline,
+    dpd: f64,
+    points: &'a [PairPoint],
+    grad: &'a [[f64; 4]],
+    lists: &'a NeighbourLists,
+    bed: &'a [BedSample],
+}
+
+impl ForceInputs<'_> {
+    /// a_x, a_y and dρ/dt of every fluid particle, with the MUSCL limiter or the artificial
+    /// viscosity.
+    fn run<const MUSCL: bool>(&self, out: (&mut [f64], &mut [f64], &mut [f64])) {
+        out.into_par_iter()
+            .enumerate()
+            .for_each(|(i, (ax, ay, drho))| {
+                (*ax, *ay, *drho) = self.at::<MUSCL>(i);
+            });
+    }
+
+    #[inline(always)]
+    fn at<const MUSCL: bool>(&self, i: usize) -> (f64, f64, f64) {
+        let (kernel, dpd, g) = (self.kernel, self.dpd, GRAVITY);
+        let (points, grad, lists, bed) = (self.points, self.grad, self.lists, self.bed);
+        let me = &points[i];
+        let (hi, pi) = (me.h, me.pressure);
+        let at_i = kernel.at(hi);
+        let (xi, yi, ui, vi) = (me.x, me.y, me.ux, me.uy);
+        let (ci, rho_i, bi) = (me.signal_speed, me.density, me.bed_z);
+        let gi = grad[i];
+        let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
+        let (mut bx, mut by) = (0.0, 0.0);
+        for &j in lists.of(i) {
+            let j = j as usize;
+            let nb = &points[j];
+            let (dx, dy) = (xi - nb.x, yi - nb.y);
+            let r2 = dx * dx + dy * dy;
+            let r = r2.sqrt();
+            let hj = nb.h;
+            if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
+                continue;
+            }
+            let inv_r = 1.0 / r;
+            let fi = at_i.dw_dr_over_r(r, inv_r);
+            let fj = gradient_factor(nb.inv_h, nb.dw_norm, r, inv_r);
+            let (du, dv) = (ui - nb.ux, vi - nb.uy);
+            // (Not `f64::max`: its NaN handling cost four instructions more per pair.)
+            let signal = if ci > nb.signal_speed {
+                ci
+            } else {
+                nb.signal_speed
+            };
+            let mean_density = 0.5 * (rho_i + nb.density);
+            let eta = 0.1 * 0.5 * (hi + hj);
+            let pi_ij = if MUSCL {
+                // δ (1 − φ), φ = (clamp(r_i, 0, 1) + clamp(r_j, 0, 1)) / 2 with
+                // r = (∇u · x_ij) / δ. δ clamp(a / δ, 0, 1) is a clamped between
+                // 0 and δ: the same limiter without a division.
+                let limit = |di: [f64; 2], dj: [f64; 2], delta: f64| -> f64 {
+                    if delta.abs() < 1e-12 {
+                        return 0.0;
+                    }
+                    let (lo, hi) = if delta > 0.0 {
+                        (0.0, delta)
+                    } else {
+                        (delta, 0.0)
+                    };
+                    let ai = di[0] * dx + di[1] * dy;
+                    let aj = dj[0] * dx + dj[1] * dy;
+                    delta - 0.5 * (between(ai, lo, hi) + between(aj, lo, hi))
+                };
+                let gj = grad[j];
+                let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
+                let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
+                -signal * (su * dx + sv * dy) / (mean_density * (r2 + eta * eta).sqrt())
+            } else {
+                let approach = du * dx + dv * dy;
+                if approach < 0.0 {
+                    let mu = 0.5 * (hi + hj) * approach / (r2 + eta * eta);
+                    -ARTIFICIAL_VISCOSITY * signal * mu / mean_density
+                } else {
+                    0.0
+                }
+            };
+            let (mj, pj) = (nb.mass, nb.pressure);
+            let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
+            tx += coef * dx;
+            ty += coef * dy;
+            let bed_coef = dpd * nb.volume * (nb.bed_z - bi) * (pi * fi + pj * fj);
+            bx += bed_coef * dx;
+            by += bed_coef * dy;
+            dr += mj * (du * dx + dv * dy) * fi;
+        }
+
+        let b = &bed[i];
+        let (u, v) = (ui, vi);
+        let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
+        let (sx, sy) = (bx / g, by / g);
+        let slope2 = sx * sx + sy * sy;
+        let (nx, ny) = (tx + bx, ty + by);
+        let correction = (curvature - (nx * sx + ny * sy)) / (1.0 + slope2);
+        (-nx - correction * sx, -ny - correction * sy, dr)
     }
 }
 
