@@ -528,7 +528,26 @@ impl PlanWalls {
         n
     }
 
+    /// Whether no wall segment lies within `dist` of (x, y), by the clearance map (false when
+    /// the map cannot tell, or the point is off it).
+    #[inline]
+    fn far_from_walls(&self, x: f64, y: f64, dist: f64) -> bool {
+        let fx = (x - self.origin[0]) / self.bin_size;
+        let fy = (y - self.origin[1]) / self.bin_size;
+        if !(fx >= 0.0 && fy >= 0.0 && fx < self.nx as f64 && fy < self.ny as f64) {
+            return false;
+        }
+        let clear = self.clearance[fy as usize * self.nx + fx as usize];
+        clear >= 1 && (clear - 1) as f64 * self.bin_size > dist
+    }
+
     fn constrain(&self, x0: f64, y0: f64, x1: f64, y1: f64, vx: f64, vy: f64) -> Moved {
+        // A step shorter than the start's distance to every wall crosses none (most steps):
+        // the answer the search below gives, without looking segments up.
+        let length = ((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0)).sqrt();
+        if self.far_from_walls(x0, y0, length) {
+            return Moved::inside(x1, y1, vx, vy);
+        }
         let (mut sx, mut sy) = (x0, y0);
         let (mut ex, mut ey) = (x1, y1);
         let (mut ux, mut uy) = (vx, vy);
