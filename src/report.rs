@@ -462,6 +462,32 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
             }
             writeln!(md, "| {} | {} |", r.file, cells.join(" | "))?;
         }
+        // Convergence with spacing: case 1 (2 m) against case 3 (0.5 m), same inflow.
+        let final_level = |file: &str, point: &str| {
+            ea3_runs
+                .iter()
+                .find(|r| r.file == file)
+                .and_then(|r| r.ok())
+                .and_then(|(_, o)| o.gauges.iter().find(|g| g.name == point))
+                .and_then(|g| g.samples.last())
+                .and_then(|s| s.level)
+        };
+        let diffs: Vec<String> = ea::TEST3_POINTS
+            .iter()
+            .filter_map(|(name, _, _)| {
+                let coarse = final_level("paper_ea3_case1.json", name)?;
+                let fine = final_level("paper_ea3_case3.json", name)?;
+                Some(format!("{name} {:+.1} cm", 100.0 * (coarse - fine)))
+            })
+            .collect();
+        if !diffs.is_empty() {
+            writeln!(
+                md,
+                "\nConvergence with spacing (the issue's bound: 2 m against 1 m within 1 cm): the \
+                 final levels of case 1 (2 m) minus those of case 3 (0.5 m, the same inflow): {}.",
+                diffs.join(", ")
+            )?;
+        }
         for (k, curves) in by_point.into_iter().enumerate() {
             let name = ea::TEST3_POINTS[k].0;
             chart(
