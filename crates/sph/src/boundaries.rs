@@ -124,13 +124,8 @@ impl OpenBoundaries {
     /// Start every free edge's outfall as the strip of water next to it, copied outward by a
     /// whole number of spacings: otherwise the edge starts as a cliff and sends a drawdown
     /// wave upstream.
-    pub(crate) fn seed_outfalls(
-        &mut self,
-        sim_x: &[f64],
-        sim_y: &[f64],
-        state: &OutfallSource<'_>,
-        support_spacings: f64,
-    ) {
+    pub(crate) fn seed_outfalls(&mut self, state: &OutfallSource<'_>, support_spacings: f64) {
+        let (sim_x, sim_y) = (state.water.x, state.water.y);
         let reach = support_spacings.ceil() * self.spacing;
         for (k, o) in self.list.iter().enumerate() {
             if !matches!(o.kind, Kind::Free { .. }) {
@@ -147,10 +142,10 @@ impl OpenBoundaries {
                     self.outfall.push(OutfallPoint {
                         x,
                         y,
-                        vx: state.vx[i],
-                        vy: state.vy[i],
-                        mass: state.mass[i],
-                        density: state.density[i],
+                        vx: state.water.vx[i],
+                        vy: state.water.vy[i],
+                        mass: state.water.mass[i],
+                        density: state.water.density[i],
                         smoothing_length: state.smoothing_length[i],
                         pressure: state.pressure[i],
                         bed_z: state.bed_z[i]
@@ -172,27 +167,35 @@ impl OpenBoundaries {
     pub(crate) fn seed_level_buffers(
         &mut self,
         t: f64,
-        water: LevelWaterSource<'_>,
+        water: WaterView<'_>,
         bed: &crate::bed::BedSurface,
         dpd: f64,
     ) {
         let (spacing, dim) = (self.spacing, self.dim);
+        let keep = vec![true; water.x.len()];
         for o in &mut self.list {
             if let Kind::Level { level } = &o.kind {
                 let stage = series_at(level, t);
-                let source = LevelWaterSource { ..water };
-                o.edge_water = o.level_edge_water(stage, source, bed, dpd, spacing, dim);
+                o.edge_water = o.level_edge_water(stage, water, &keep, bed, dpd, spacing, dim);
             }
         }
     }
 }
 
-/// The particle state an outfall is seeded from.
-pub(crate) struct OutfallSource<'a> {
+/// The particles' positions, velocities, masses and densities, as the boundaries read them.
+#[derive(Clone, Copy)]
+pub(crate) struct WaterView<'a> {
+    pub x: &'a [f64],
+    pub y: &'a [f64],
     pub vx: &'a [f64],
     pub vy: &'a [f64],
     pub mass: &'a [f64],
     pub density: &'a [f64],
+}
+
+/// The particle state an outfall is seeded from.
+pub(crate) struct OutfallSource<'a> {
+    pub water: WaterView<'a>,
     pub smoothing_length: &'a [f64],
     pub pressure: &'a [f64],
     pub bed_z: &'a [f64],
@@ -625,11 +628,9 @@ impl OpenBoundaries {
             if o.side_walls.is_empty() {
                 continue;
             }
-            let p = &points[i];
-            let images: Vec<_> = o.side_images(p.x, p.y, p.vx, p.vy, reach).collect();
-            for (x, y, vx, vy) in images {
-                let p = &points[i];
-                points.push(BufferPoint { x, y, vx, vy, ..*p });
+            let p = points[i];
+            for (x, y, vx, vy) in o.side_images(p.x, p.y, p.vx, p.vy, reach) {
+                points.push(BufferPoint { x, y, vx, vy, ..p });
             }
         }
         points
@@ -971,15 +972,15 @@ impl Simulation {
                     let gate_depth = (stage - o.bed_z).max(0.0);
                     let mut edge = o.level_edge_water(
                         stage,
-                        LevelWaterSource {
+                        WaterView {
                             x: &self.x,
                             y: &self.y,
                             vx: &self.vx,
                             vy: &self.vy,
                             mass: &self.mass,
                             density: &self.density,
-                            keep: &keep,
                         },
+                        &keep,
                         &self.bed,
                         dpd,
                         spacing,
@@ -1100,18 +1101,6 @@ fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64
     gap
 }
 
-/// The particle state a level edge's buffer continues.
-pub(crate) struct LevelWaterSource<'a> {
-    pub x: &'a [f64],
-    pub y: &'a [f64],
-    pub vx: &'a [f64],
-    pub vy: &'a [f64],
-    pub mass: &'a [f64],
-    pub density: &'a [f64],
-    /// The particles that stay this step.
-    pub keep: &'a [bool],
-}
-
 impl OpenBoundary {
     /// A level edge's slots: per row slot, the water nearest the edge within two spacings
     /// (None where there is none, or where the stage is below the bed), with what its buffer
@@ -1120,7 +1109,8 @@ impl OpenBoundary {
     fn level_edge_water(
         &self,
         stage: f64,
-        water: LevelWaterSource<'_>,
+        water: WaterView<'_>,
+        keep: &[bool],
         bed: &crate::bed::BedSurface,
         dpd: f64,
         spacing: f64,
@@ -1128,7 +1118,7 @@ impl OpenBoundary {
     ) -> Vec<Option<EdgeWater>> {
         let along = self.slot_width(dim);
         let mut edge: Vec<Option<EdgeWater>> = vec![None; self.row.len()];
-        for (i, &kept) in water.keep.iter().enumerate() {
+        for (i, &kept) in keep.iter().enumerate() {
             let (d, f) = self.project(water.x[i], water.y[i]);
             if !(kept && d <= 2.0 * spacing && Self::alongside(f)) {
                 continue;

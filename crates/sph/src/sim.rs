@@ -151,6 +151,21 @@ pub(crate) struct Seed {
     pub density: Vec<f64>,
 }
 
+/// A point that stands with the water but is not water: a wall's ghost, a buffer point, an
+/// outfall point.
+struct ExtraPoint {
+    x: f64,
+    y: f64,
+    vx: f64,
+    vy: f64,
+    mass: f64,
+    density: f64,
+    smoothing_length: f64,
+    pressure: f64,
+    search_radius: f64,
+    bed_z: f64,
+}
+
 /// The grad-h factor Ω = α / (D ρ) of a particle inside a regular lattice of unit spacing and
 /// unit mass with h = `ratio` (scale-free: any spacing gives the same).
 fn lattice_omega(kernel: &CubicSpline, dim: u8, ratio: f64) -> f64 {
@@ -241,32 +256,23 @@ impl Simulation {
             let slopes: Vec<[f64; 2]> = samples.iter().map(|b| [b.dz_dx, b.dz_dy]).collect();
             let bed_z: Vec<f64> = samples.iter().map(|b| b.z).collect();
             let pressure = vec![sim.buffer_pressure; n];
-            let source = crate::boundaries::OutfallSource {
-                vx: &sim.vx,
-                vy: &sim.vy,
-                mass: &sim.mass,
-                density: &sim.density,
-                smoothing_length: &sim.smoothing_length,
-                pressure: &pressure,
-                bed_z: &bed_z,
-                bed_slope: &slopes,
-            };
-            sim.open.seed_outfalls(
-                &sim.x,
-                &sim.y,
-                &source,
-                2.0 * SEARCH_MARGIN * sim.params.smoothing_ratio,
-            );
-            let keep = vec![true; n];
-            let water = crate::boundaries::LevelWaterSource {
+            let water = crate::boundaries::WaterView {
                 x: &sim.x,
                 y: &sim.y,
                 vx: &sim.vx,
                 vy: &sim.vy,
                 mass: &sim.mass,
                 density: &sim.density,
-                keep: &keep,
             };
+            let source = crate::boundaries::OutfallSource {
+                water,
+                smoothing_length: &sim.smoothing_length,
+                pressure: &pressure,
+                bed_z: &bed_z,
+                bed_slope: &slopes,
+            };
+            sim.open
+                .seed_outfalls(&source, 2.0 * SEARCH_MARGIN * sim.params.smoothing_ratio);
             sim.open
                 .seed_level_buffers(0.0, water, &sim.bed, sim.params.density_per_depth);
         }
@@ -726,7 +732,8 @@ impl Simulation {
                 }
             });
         let dpd = self.params.density_per_depth;
-        for block in &self.ghost_blocks {
+        let blocks = std::mem::take(&mut self.ghost_blocks);
+        for block in &blocks {
             for &(src, mirror) in block {
                 let s = src as usize;
                 let (gx, gy) = mirror.point(self.x[s], self.y[s]);
@@ -740,31 +747,28 @@ impl Simulation {
                     self.bed_z[s]
                 };
                 let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
-                self.x.push(gx);
-                self.y.push(gy);
-                self.ux.push(gu);
-                self.uy.push(gv);
-                self.mass.push(self.mass[s]);
-                self.density.push(self.density[s]);
-                self.smoothing_length.push(self.smoothing_length[s]);
-                self.pressure.push(0.0);
-                self.velocity_gradient.push([0.0; 4]);
-                self.search_radius.push(self.search_radius[s]);
-                self.bed_z.push(bed_z);
+                self.push_extra(ExtraPoint {
+                    x: gx,
+                    y: gy,
+                    vx: gu,
+                    vy: gv,
+                    mass: self.mass[s],
+                    density: self.density[s],
+                    smoothing_length: self.smoothing_length[s],
+                    pressure: 0.0,
+                    search_radius: self.search_radius[s],
+                    bed_z,
+                });
                 self.ghost_source.push(src);
                 self.ghost_mirror.push(mirror);
             }
         }
+        // The blocks keep their buffers for the next step.
+        self.ghost_blocks = blocks;
         // The buffers of inflow and level boundaries, after the ghosts.
         let buffers = self.open.buffers(&self.stage, reach, &self.bed);
         for p in buffers {
             let density = dpd * p.depth;
-            self.x.push(p.x);
-            self.y.push(p.y);
-            self.ux.push(p.vx);
-            self.uy.push(p.vy);
-            self.mass.push(density * p.area);
-            self.density.push(density);
             // h = η (m / ρ)^(1/D), as for water at this depth.
             let h = self.params.smoothing_ratio
                 * if self.params.dim == 1 {
@@ -772,36 +776,64 @@ impl Simulation {
                 } else {
                     p.area.sqrt()
                 };
-            self.smoothing_length.push(h);
-            self.pressure.push(self.buffer_pressure);
-            self.velocity_gradient.push([0.0; 4]);
-            self.search_radius.push(2.0 * h);
-            self.bed_z.push(p.bed_z);
+            self.push_extra(ExtraPoint {
+                x: p.x,
+                y: p.y,
+                vx: p.vx,
+                vy: p.vy,
+                mass: density * p.area,
+                density,
+                smoothing_length: h,
+                pressure: self.buffer_pressure,
+                search_radius: 2.0 * h,
+                bed_z: p.bed_z,
+            });
         }
         // And the outfalls of free edges, with their images across the walls at the edges'
         // ends.
-        let out = &self.open.outfall;
+        let out = std::mem::take(&mut self.open.outfall);
         for k in 0..out.x.len() {
-            let (mass, density) = (out.mass[k], out.density[k]);
             let edge = &self.open.list[out.boundary[k] as usize];
-            let images = edge.side_images(out.x[k], out.y[k], out.vx[k], out.vy[k], reach);
-            for (x, y, vx, vy) in
-                std::iter::once((out.x[k], out.y[k], out.vx[k], out.vy[k])).chain(images)
-            {
-                self.x.push(x);
-                self.y.push(y);
-                self.ux.push(vx);
-                self.uy.push(vy);
-                self.mass.push(mass);
-                self.density.push(density);
-                self.smoothing_length.push(out.smoothing_length[k]);
-                self.pressure.push(out.pressure[k]);
-                self.velocity_gradient.push([0.0; 4]);
-                self.search_radius
-                    .push(2.0 * SEARCH_MARGIN * out.smoothing_length[k]);
-                self.bed_z.push(out.bed_z[k]);
+            let here = (out.x[k], out.y[k], out.vx[k], out.vy[k]);
+            // The point and at most two images (one wall at each end), without allocating.
+            let mut points = [here; 3];
+            let mut count = 1;
+            for image in edge.side_images(here.0, here.1, here.2, here.3, reach) {
+                points[count] = image;
+                count += 1;
+            }
+            for &(x, y, vx, vy) in &points[..count] {
+                self.push_extra(ExtraPoint {
+                    x,
+                    y,
+                    vx,
+                    vy,
+                    mass: out.mass[k],
+                    density: out.density[k],
+                    smoothing_length: out.smoothing_length[k],
+                    pressure: out.pressure[k],
+                    search_radius: 2.0 * SEARCH_MARGIN * out.smoothing_length[k],
+                    bed_z: out.bed_z[k],
+                });
             }
         }
+        self.open.outfall = out;
+    }
+
+    /// Append a point that is not water (a ghost, a buffer or an outfall point) after the
+    /// particles: its velocity gradient is zero unless a mirror sets it.
+    fn push_extra(&mut self, p: ExtraPoint) {
+        self.x.push(p.x);
+        self.y.push(p.y);
+        self.ux.push(p.vx);
+        self.uy.push(p.vy);
+        self.mass.push(p.mass);
+        self.density.push(p.density);
+        self.smoothing_length.push(p.smoothing_length);
+        self.pressure.push(p.pressure);
+        self.velocity_gradient.push([0.0; 4]);
+        self.search_radius.push(p.search_radius);
+        self.bed_z.push(p.bed_z);
     }
 
     /// Density and smoothing length by Newton–Raphson, each particle with its own h (gather),

@@ -321,6 +321,19 @@ fn dam_break_over_a_bed_step_energy() {
     assert_energy(&w, "dam break over a step");
 }
 
+/// The L1 depth error over [1, 24] m of a bump run against the exact profile, relative to the
+/// exact profile's mean depth there.
+fn bump_depth_error(w: &Watched, exact: &BumpFlow) -> f64 {
+    let (a, b) = (1.0, 24.0);
+    l1(
+        a,
+        b,
+        2000,
+        |x| depth_at(&w.sim, x, 0.0),
+        |x| exact.depth_at(x),
+    ) / l1(a, b, 2000, |x| exact.depth_at(x), |_| 0.0)
+}
+
 /// Goutal & Maurel's bump with a hydraulic jump: q = 0.18 m²/s from an inflow (its velocity
 /// the exact one at x = 0, so its depth is too), 0.33 m held downstream by a level boundary,
 /// frictionless; 5 cm spacing. Returns the L1 depth error relative to the exact profile's mean
@@ -369,18 +382,11 @@ fn bump_with_a_jump(from_exact: bool, inflow_velocity: bool, t_end: f64) -> (f64
     );
     let mut w = Watched::new(&json, 1);
     w.advance_to(t_end);
-    let (a, b) = (1.0, 24.0);
-    let err = l1(
-        a,
-        b,
-        2000,
-        |x| depth_at(&w.sim, x, 0.0),
-        |x| exact.depth_at(x),
-    ) / l1(a, b, 2000, |x| exact.depth_at(x), |_| 0.0);
+    let err = bump_depth_error(&w, &exact);
     // The jump: where the depth crosses the mean of its two sides, scanning down from the crest.
     let mid = 0.5 * (exact.depth_at(jump_exact - 1e-6) + exact.depth_at(jump_exact + 1e-6));
     let mut jump = bump::CREST_X_M + 0.3;
-    while jump < b && depth_at(&w.sim, jump, 0.0) < mid {
+    while jump < 24.0 && depth_at(&w.sim, jump, 0.0) < mid {
         jump += 0.01;
     }
     let discharges: Vec<f64> = [2.0, 6.0, 10.0, 14.0, 20.0]
@@ -458,14 +464,7 @@ fn transcritical_bump_through_an_overfall() {
     );
     let mut w = Watched::new(&json, 1);
     w.advance_to(t_end);
-    let (a, b) = (1.0, 24.0);
-    let err = l1(
-        a,
-        b,
-        2000,
-        |x| depth_at(&w.sim, x, 0.0),
-        |x| exact.depth_at(x),
-    ) / l1(a, b, 2000, |x| exact.depth_at(x), |_| 0.0);
+    let err = bump_depth_error(&w, &exact);
     let discharges: Vec<f64> = [2.0, 6.0, 10.0, 14.0, 20.0, 24.0]
         .iter()
         .map(|&x| w.sim.probe(x, 0.0).map_or(f64::NAN, |(d, u, _)| d * u))
