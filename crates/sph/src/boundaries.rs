@@ -140,17 +140,19 @@ impl OpenBoundaries {
                     );
                     let slope = state.bed_slope[i];
                     self.outfall.push(OutfallPoint {
-                        x,
-                        y,
-                        vx: state.water.vx[i],
-                        vy: state.water.vy[i],
-                        mass: state.water.mass[i],
-                        density: state.water.density[i],
-                        smoothing_length: state.smoothing_length[i],
-                        pressure: state.pressure[i],
-                        bed_z: state.bed_z[i]
-                            + slope[0] * (x - sim_x[i])
-                            + slope[1] * (y - sim_y[i]),
+                        state: PointState {
+                            x,
+                            y,
+                            vx: state.water.vx[i],
+                            vy: state.water.vy[i],
+                            mass: state.water.mass[i],
+                            density: state.water.density[i],
+                            smoothing_length: state.smoothing_length[i],
+                            pressure: state.pressure[i],
+                            bed_z: state.bed_z[i]
+                                + slope[0] * (x - sim_x[i])
+                                + slope[1] * (y - sim_y[i]),
+                        },
                         bed_slope: slope,
                         boundary: k as u16,
                     });
@@ -202,32 +204,40 @@ pub(crate) struct OutfallSource<'a> {
     pub bed_slope: &'a [[f64; 2]],
 }
 
+/// The state of a point that stands with the water without being water (an outfall point,
+/// a buffer point, a wall's ghost).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PointState {
+    pub x: f64,
+    pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub mass: f64,
+    pub density: f64,
+    pub smoothing_length: f64,
+    pub pressure: f64,
+    pub bed_z: f64,
+}
+
 /// One point entering an outfall.
 struct OutfallPoint {
-    x: f64,
-    y: f64,
-    vx: f64,
-    vy: f64,
-    mass: f64,
-    density: f64,
-    smoothing_length: f64,
-    pressure: f64,
-    bed_z: f64,
+    state: PointState,
     bed_slope: [f64; 2],
     boundary: u16,
 }
 
 impl Outfall {
     fn push(&mut self, p: OutfallPoint) {
-        self.x.push(p.x);
-        self.y.push(p.y);
-        self.vx.push(p.vx);
-        self.vy.push(p.vy);
-        self.mass.push(p.mass);
-        self.density.push(p.density);
-        self.smoothing_length.push(p.smoothing_length);
-        self.pressure.push(p.pressure);
-        self.bed_z.push(p.bed_z);
+        let s = p.state;
+        self.x.push(s.x);
+        self.y.push(s.y);
+        self.vx.push(s.vx);
+        self.vy.push(s.vy);
+        self.mass.push(s.mass);
+        self.density.push(s.density);
+        self.smoothing_length.push(s.smoothing_length);
+        self.pressure.push(s.pressure);
+        self.bed_z.push(s.bed_z);
         self.bed_slope.push(p.bed_slope);
         self.boundary.push(p.boundary);
     }
@@ -865,15 +875,17 @@ impl Simulation {
                 }
                 let below = &self.bed_under[i];
                 self.open.outfall.push(OutfallPoint {
-                    x: self.x[i],
-                    y: self.y[i],
-                    vx: self.vx[i],
-                    vy: self.vy[i],
-                    mass: self.mass[i],
-                    density: self.density[i],
-                    smoothing_length: self.smoothing_length[i],
-                    pressure: self.pressure[i],
-                    bed_z: below.z,
+                    state: PointState {
+                        x: self.x[i],
+                        y: self.y[i],
+                        vx: self.vx[i],
+                        vy: self.vy[i],
+                        mass: self.mass[i],
+                        density: self.density[i],
+                        smoothing_length: self.smoothing_length[i],
+                        pressure: self.pressure[i],
+                        bed_z: below.z,
+                    },
                     bed_slope: [below.dz_dx, below.dz_dy],
                     boundary: b,
                 });
@@ -1117,41 +1129,35 @@ impl OpenBoundary {
         dim: u8,
     ) -> Vec<Option<EdgeWater>> {
         let along = self.slot_width(dim);
+        let nearest =
+            self.nearest_per_slot(water.x, water.y, f64::NEG_INFINITY, spacing, |i| keep[i]);
         let mut edge: Vec<Option<EdgeWater>> = vec![None; self.row.len()];
-        for (i, &kept) in keep.iter().enumerate() {
-            let (d, f) = self.project(water.x[i], water.y[i]);
-            if !(kept && d <= 2.0 * spacing && Self::alongside(f)) {
+        for (slot, near) in nearest.into_iter().enumerate() {
+            let Some((i, d)) = near else { continue };
+            let p = self.row[slot];
+            let inner = [
+                p[0] + 0.5 * spacing * self.inward[0],
+                p[1] + 0.5 * spacing * self.inward[1],
+            ];
+            let gate_depth = (stage - bed.z(inner[0], inner[1])).max(0.0);
+            if gate_depth <= 0.0 {
                 continue;
             }
-            let Some(slot) = self.nearest_slot(f) else {
-                continue;
-            };
-            if edge[slot].is_none_or(|e| d < e.d) {
-                let p = self.row[slot];
-                let inner = [
-                    p[0] + 0.5 * spacing * self.inward[0],
-                    p[1] + 0.5 * spacing * self.inward[1],
-                ];
-                let gate_depth = (stage - bed.z(inner[0], inner[1])).max(0.0);
-                if gate_depth <= 0.0 {
-                    continue;
-                }
-                let (m, rho) = (water.mass[i], water.density[i]);
-                // On the slot's line across the edge: the buffer's points keep the slots'
-                // spacing along it whichever particle is nearest.
-                edge[slot] = Some(EdgeWater {
-                    x: p[0] + d * self.inward[0],
-                    y: p[1] + d * self.inward[1],
-                    d,
-                    mass: m,
-                    vx: water.vx[i],
-                    vy: water.vy[i],
-                    spacing: m / (rho * along),
-                    gate_depth,
-                    buffer_spacing: m / (dpd * gate_depth * along),
-                    density_per_depth: dpd,
-                });
-            }
+            let (m, rho) = (water.mass[i], water.density[i]);
+            // On the slot's line across the edge: the buffer's points keep the slots' spacing
+            // along it whichever particle is nearest.
+            edge[slot] = Some(EdgeWater {
+                x: p[0] + d * self.inward[0],
+                y: p[1] + d * self.inward[1],
+                d,
+                mass: m,
+                vx: water.vx[i],
+                vy: water.vy[i],
+                spacing: m / (rho * along),
+                gate_depth,
+                buffer_spacing: m / (dpd * gate_depth * along),
+                density_per_depth: dpd,
+            });
         }
         edge
     }
@@ -1211,26 +1217,44 @@ impl OpenBoundary {
         exited: &[Option<u16>],
         spacing: f64,
     ) -> Vec<Option<SlotWater>> {
-        let mut nearest: Vec<Option<(f64, [f64; 2], f64)>> = vec![None; self.slot_f.len()];
+        self.nearest_per_slot(x, y, 0.0, spacing, |i| exited[i].is_none())
+            .into_iter()
+            .map(|n| {
+                n.map(|(i, _)| SlotWater {
+                    velocity: [vx[i], vy[i]],
+                    density: density[i],
+                })
+            })
+            .collect()
+    }
+
+    /// Per row slot, the particle nearest the segment (its index and distance d into the
+    /// domain) among those `include`d with `closest <= d <= 2` spacings, on the segment.
+    fn nearest_per_slot(
+        &self,
+        x: &[f64],
+        y: &[f64],
+        closest: f64,
+        spacing: f64,
+        include: impl Fn(usize) -> bool,
+    ) -> Vec<Option<(usize, f64)>> {
+        let mut nearest: Vec<Option<(usize, f64)>> = vec![None; self.slot_f.len()];
         for i in 0..x.len() {
-            if exited[i].is_some() {
+            if !include(i) {
                 continue;
             }
             let (d, f) = self.project(x[i], y[i]);
-            if !(0.0..=2.0 * spacing).contains(&d) || !Self::alongside(f) {
+            if !(closest <= d && d <= 2.0 * spacing && Self::alongside(f)) {
                 continue;
             }
             let Some(slot) = self.nearest_slot(f) else {
                 continue;
             };
-            if nearest[slot].is_none_or(|(dn, _, _)| d < dn) {
-                nearest[slot] = Some((d, [vx[i], vy[i]], density[i]));
+            if nearest[slot].is_none_or(|(_, dn)| d < dn) {
+                nearest[slot] = Some((i, d));
             }
         }
         nearest
-            .into_iter()
-            .map(|n| n.map(|(_, velocity, density)| SlotWater { velocity, density }))
-            .collect()
     }
 
     /// Whether a point's foot along the segment (a fraction from `project`) lies on it, with a

@@ -9,7 +9,7 @@
 //! slow a particle to rest but never reverse it.
 
 use crate::bed::{BedSample, BedSurface};
-use crate::boundaries::OpenBoundaries;
+use crate::boundaries::{OpenBoundaries, PointState};
 use crate::kernel::{gradient_factor, CubicSpline};
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
@@ -149,21 +149,6 @@ pub(crate) struct Seed {
     pub vy: Vec<f64>,
     pub mass: Vec<f64>,
     pub density: Vec<f64>,
-}
-
-/// A point that stands with the water but is not water: a wall's ghost, a buffer point, an
-/// outfall point.
-struct ExtraPoint {
-    x: f64,
-    y: f64,
-    vx: f64,
-    vy: f64,
-    mass: f64,
-    density: f64,
-    smoothing_length: f64,
-    pressure: f64,
-    search_radius: f64,
-    bed_z: f64,
 }
 
 /// The grad-h factor Ω = α / (D ρ) of a particle inside a regular lattice of unit spacing and
@@ -747,18 +732,20 @@ impl Simulation {
                     self.bed_z[s]
                 };
                 let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
-                self.push_extra(ExtraPoint {
-                    x: gx,
-                    y: gy,
-                    vx: gu,
-                    vy: gv,
-                    mass: self.mass[s],
-                    density: self.density[s],
-                    smoothing_length: self.smoothing_length[s],
-                    pressure: 0.0,
-                    search_radius: self.search_radius[s],
-                    bed_z,
-                });
+                self.push_extra(
+                    PointState {
+                        x: gx,
+                        y: gy,
+                        vx: gu,
+                        vy: gv,
+                        mass: self.mass[s],
+                        density: self.density[s],
+                        smoothing_length: self.smoothing_length[s],
+                        pressure: 0.0,
+                        bed_z,
+                    },
+                    self.search_radius[s],
+                );
                 self.ghost_source.push(src);
                 self.ghost_mirror.push(mirror);
             }
@@ -776,18 +763,20 @@ impl Simulation {
                 } else {
                     p.area.sqrt()
                 };
-            self.push_extra(ExtraPoint {
-                x: p.x,
-                y: p.y,
-                vx: p.vx,
-                vy: p.vy,
-                mass: density * p.area,
-                density,
-                smoothing_length: h,
-                pressure: self.buffer_pressure,
-                search_radius: 2.0 * h,
-                bed_z: p.bed_z,
-            });
+            self.push_extra(
+                PointState {
+                    x: p.x,
+                    y: p.y,
+                    vx: p.vx,
+                    vy: p.vy,
+                    mass: density * p.area,
+                    density,
+                    smoothing_length: h,
+                    pressure: self.buffer_pressure,
+                    bed_z: p.bed_z,
+                },
+                2.0 * h,
+            );
         }
         // And the outfalls of free edges, with their images across the walls at the edges'
         // ends.
@@ -803,18 +792,20 @@ impl Simulation {
                 count += 1;
             }
             for &(x, y, vx, vy) in &points[..count] {
-                self.push_extra(ExtraPoint {
-                    x,
-                    y,
-                    vx,
-                    vy,
-                    mass: out.mass[k],
-                    density: out.density[k],
-                    smoothing_length: out.smoothing_length[k],
-                    pressure: out.pressure[k],
-                    search_radius: 2.0 * SEARCH_MARGIN * out.smoothing_length[k],
-                    bed_z: out.bed_z[k],
-                });
+                self.push_extra(
+                    PointState {
+                        x,
+                        y,
+                        vx,
+                        vy,
+                        mass: out.mass[k],
+                        density: out.density[k],
+                        smoothing_length: out.smoothing_length[k],
+                        pressure: out.pressure[k],
+                        bed_z: out.bed_z[k],
+                    },
+                    2.0 * SEARCH_MARGIN * out.smoothing_length[k],
+                );
             }
         }
         self.open.outfall = out;
@@ -822,7 +813,7 @@ impl Simulation {
 
     /// Append a point that is not water (a ghost, a buffer or an outfall point) after the
     /// particles: its velocity gradient is zero unless a mirror sets it.
-    fn push_extra(&mut self, p: ExtraPoint) {
+    fn push_extra(&mut self, p: PointState, search_radius: f64) {
         self.x.push(p.x);
         self.y.push(p.y);
         self.ux.push(p.vx);
@@ -832,7 +823,7 @@ impl Simulation {
         self.smoothing_length.push(p.smoothing_length);
         self.pressure.push(p.pressure);
         self.velocity_gradient.push([0.0; 4]);
-        self.search_radius.push(p.search_radius);
+        self.search_radius.push(search_radius);
         self.bed_z.push(p.bed_z);
     }
 
