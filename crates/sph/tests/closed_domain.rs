@@ -6,7 +6,7 @@ use common::*;
 use floodsph_results::gauges_csv;
 use floodsph_sph::{run, NoObserver, Simulation};
 
-fn channel_2d(h_l: f64, h_r: f64, dx: f64, length: f64, width: f64) -> String {
+fn channel_2d(h_l: f64, h_r: f64, dx: f64, length: f64, width: f64, eta: f64) -> String {
     let x0 = length / 2.0;
     format!(
         r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
@@ -14,14 +14,14 @@ fn channel_2d(h_l: f64, h_r: f64, dx: f64, length: f64, width: f64) -> String {
         "manning": 0,
         "initial_water": [ {{ "box": [0, 0, {x0}, {width}], "depth": {h_l} }},
                            {{ "box": [{x0}, 0, {length}, {width}], "depth": {h_r} }} ],
-        "numerics": {{ "particle_spacing_m": {dx} }} }}"#
+        "numerics": {{ "particle_spacing_m": {dx}, "smoothing_ratio": {eta} }} }}"#
     )
 }
 
-fn stoker_2d(ratio: f64, check_cross_velocity: bool) {
+fn stoker_2d(ratio: f64, eta: f64, check_cross_velocity: bool) {
     let (h_l, dx, length, width, t) = (1.0, 0.1, 100.0, 1.0, 5.0);
     let h_r = ratio * h_l;
-    let sim = simulate(&channel_2d(h_l, h_r, dx, length, width), t, 2);
+    let sim = simulate(&channel_2d(h_l, h_r, dx, length, width, eta), t, 2);
     let x0 = length / 2.0;
     let (a, b) = (
         x0 - (G * h_l).sqrt() * t,
@@ -40,7 +40,7 @@ fn stoker_2d(ratio: f64, check_cross_velocity: bool) {
     }
     let snap = sim.snapshot();
     let vy = snap.iter().map(|p| p.vy.abs()).fold(0.0, f64::max) / (G * h_l).sqrt();
-    println!("Stoker 2D ratio {ratio}: L1/h_l = {worst:.4e}, max |vy| / sqrt(g h0) = {vy:.3e}");
+    println!("Stoker 2D ratio {ratio}, eta {eta}: L1/h_l = {worst:.4e}, max |vy| / sqrt(g h0) = {vy:.3e}");
     assert!(worst <= 0.015, "L1 {worst}");
     if check_cross_velocity {
         assert!(vy <= 1e-3, "cross-channel velocity {vy}");
@@ -49,20 +49,31 @@ fn stoker_2d(ratio: f64, check_cross_velocity: bool) {
 
 #[test]
 fn stoker_2d_channel_ratio_0_5() {
-    stoker_2d(0.5, true);
+    stoker_2d(0.5, 1.2, true);
 }
 
 #[test]
 fn stoker_2d_channel_ratio_0_1() {
-    stoker_2d(0.1, false);
+    stoker_2d(0.1, 1.2, false);
 }
 
-/// At a depth ratio of 0.1 the bore compresses the particle lattice fourfold along the channel
-/// only; the particles re-order across it, and that motion breaks the mirror symmetry.
+/// At a depth ratio of 0.1 the bore compresses the lattice fourfold along the channel only. At
+/// the default smoothing ratio (1.2) a compressed particle's support, 2h = 1.2 spacings, barely
+/// reaches the next row across the channel, and a transverse mode grows from round-off (x1000
+/// every 0.25 s once the bore has formed) to 6e-2 sqrt(g h0) by 1.25 s: the rows break up.
 #[test]
-#[ignore = "reached: max |vy| = 6e-2 sqrt(g h0) at the bore (bound 1e-3); the depth is within 1.02 % L1"]
+#[ignore = "reached: max |vy| = 5.7e-2 sqrt(g h0) at the default smoothing ratio 1.2 (bound 1e-3; \
+            met at 2.0 by stoker_2d_channel_ratio_0_1_wide_support); the depth is within 1.00 % L1"]
 fn stoker_2d_channel_ratio_0_1_cross_velocity() {
-    stoker_2d(0.1, true);
+    stoker_2d(0.1, 1.2, true);
+}
+
+/// The same dam break at a smoothing ratio of 2.0: behind the bore the support spans two rows
+/// across, the transverse mode grows only x10 per second (3e-10 sqrt(g h0) at 5 s), and the
+/// depth is closer to Stoker's (L1 3.9e-3 of h_l against 1.0e-2 at 1.2), for 1.3x the time.
+#[test]
+fn stoker_2d_channel_ratio_0_1_wide_support() {
+    stoker_2d(0.1, 2.0, true);
 }
 
 /// Water sloshing in a basin walled by NODATA cells, with an island and dry shores.
