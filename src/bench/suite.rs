@@ -863,10 +863,12 @@ fn median(values: &mut [f64]) -> f64 {
     }
 }
 
-fn front(runs: &[RunResult]) -> Vec<(f64, f64)> {
+/// (error, cost) of every run with an error; the cost is the wall time, or with `cpu` the CPU
+/// time, which on a machine shared with other work is the steadier measure of a one-thread run.
+fn front(runs: &[RunResult], cpu: bool) -> Vec<(f64, f64)> {
     runs.iter()
         .flatten()
-        .filter_map(|m| m.error.map(|e| (e, m.wall_s)))
+        .filter_map(|m| m.error.map(|e| (e, if cpu { m.cpu_s } else { m.wall_s })))
         .filter(|(e, w)| *e > 0.0 && e.is_finite() && *w > 0.0)
         .collect()
 }
@@ -1058,14 +1060,18 @@ fn markdown(
         let speedup = match &r.baseline {
             None => "not run".to_string(),
             Some(b) => {
-                let s = speedup_at_equal_error(&front(b), &front(&r.current));
-                if s.is_empty() {
-                    "fronts do not overlap in error".into()
-                } else {
+                let range = |cpu: bool| {
+                    let s = speedup_at_equal_error(&front(b, cpu), &front(&r.current, cpu));
                     let (lo, hi) = s.iter().fold((f64::INFINITY, 0.0f64), |(a, b), (_, r)| {
                         (a.min(*r), b.max(*r))
                     });
-                    format!("{lo:.2}x .. {hi:.2}x ({} points)", s.len())
+                    (s.len(), lo, hi)
+                };
+                let ((k, lo, hi), (_, clo, chi)) = (range(false), range(true));
+                if k == 0 {
+                    "fronts do not overlap in error".into()
+                } else {
+                    format!("{lo:.2}x .. {hi:.2}x wall, {clo:.2}x .. {chi:.2}x CPU ({k} points)")
                 }
             }
         };
@@ -1109,18 +1115,20 @@ fn markdown(
         if let Some(b) = &r.baseline {
             let ob = order_of(b).map_or("–".into(), |p| format!("{p:.2}"));
             write!(md, ", {} {ob}", args.baseline_label)?;
-            let s = speedup_at_equal_error(&front(b), &front(&r.current));
-            if !s.is_empty() {
-                let list: Vec<String> = s
-                    .iter()
-                    .map(|(e, x)| format!("{x:.2}x at {e:.2e}"))
-                    .collect();
-                write!(
-                    md,
-                    ". Wall time of {} / current at equal error: {}",
-                    args.baseline_label,
-                    list.join(", ")
-                )?;
+            for (cpu, what) in [(false, "Wall"), (true, "CPU")] {
+                let s = speedup_at_equal_error(&front(b, cpu), &front(&r.current, cpu));
+                if !s.is_empty() {
+                    let list: Vec<String> = s
+                        .iter()
+                        .map(|(e, x)| format!("{x:.2}x at {e:.2e}"))
+                        .collect();
+                    write!(
+                        md,
+                        ". {what} time of {} / current at equal error: {}",
+                        args.baseline_label,
+                        list.join(", ")
+                    )?;
+                }
             }
         }
         writeln!(md, ".\n")?;
@@ -1168,7 +1176,9 @@ per spacing, labelled with the spacing; a baseline's front is on the same plot. 
 order is the least-squares slope of ln(error) against ln(spacing); the speed-up at equal error \
 is the baseline's wall time, interpolated log–log along its front at the current run's error, \
 over the current run's wall time (only where the current error lies within the baseline \
-front's range).\n";
+front's range); the same is given with CPU times, which for a one-thread run are what its wall \
+time would be on a core of its own, and so the steadier figure on a machine shared with other \
+work.\n";
 
 // --- plots ----------------------------------------------------------------------------------
 
