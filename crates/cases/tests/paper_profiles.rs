@@ -58,13 +58,13 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
 }
 
 #[test]
-#[ignore = "reached (main b21c394): Error d 5.33e-3 at x = 9050 vs bar 2.84e-3 (paper 1.42e-2), Error vx 1.51e-3 vs bar 8.7e-4 (paper 4.36e-3): the profile sits 0.3-0.5 % low over the backwater; the inflow's own volume (80000 m3) and the balance (6e-14 %) pass"]
+#[ignore = "reached (session 5, level buffer spaced at each point's own depth): Error d 5.21e-3 at x = 6050 vs bar 2.84e-3 (paper 1.42e-2), Error vx 1.18e-3 at x = 5350 vs bar 8.7e-4 (paper 4.36e-3); was 1.90e-2 with one buffer spacing for all points; inflow (80000 m3) and balance (2e-13 %) pass"]
 fn m1_1d_100m() {
     check("paper_m1_1d_100m.json", M1_1D, 0);
 }
 
 #[test]
-#[ignore = "reached (main b21c394): Error d 4.68e-2 vs bar 1.16e-2 (paper 5.8e-2) and Error vx 2.46e-2 vs bar 4.9e-3 (paper 2.45e-2), both at x = 16550, the last station, 100 m from the 1 m control where the drawdown is steepest (a 120 m kernel smooths it): |d - d_sa| / d_sa grows toward it, 7.5e-3 at 15250 m, 2.1e-2 at 16050 m, under 1.2e-3 upstream of 13 km; inflow and balance pass"]
+#[ignore = "reached (session 5): Error d 2.69e-2 at x = 16550 vs bar 1.16e-2 (paper 5.8e-2) and Error vx 1.86e-2 at x = 16350 vs bar 4.9e-3 (paper 2.45e-2), the last stations before the 1 m control, where the drawdown is steepest and a kernel of about 120 m smooths it; was 8.0e-2 with one buffer spacing for all points; inflow and balance pass"]
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }

@@ -277,6 +277,19 @@ struct EdgeWater {
     density_per_depth: f64,
 }
 
+/// A point of a level edge's buffer column ([`OpenBoundary::buffer_column`]).
+#[derive(Debug, Clone, Copy)]
+struct BufferColumnPoint {
+    /// Its distance behind the water nearest the edge, outward.
+    back: f64,
+    x: f64,
+    y: f64,
+    bed_z: f64,
+    depth: f64,
+    /// Its spacing across the edge.
+    spacing: f64,
+}
+
 /// The water nearest a free edge on one row slot.
 #[derive(Debug, Clone, Copy)]
 struct SlotWater {
@@ -564,31 +577,20 @@ impl OpenBoundaries {
                 if e.gate_depth <= 0.0 {
                     continue;
                 }
-                let mut back = 0.5 * (e.spacing + e.buffer_spacing);
-                while e.d - back > -reach {
-                    let (x, y) = (e.x - back * o.inward[0], e.y - back * o.inward[1]);
-                    // The bed continues from inside the edge with its slope there.
-                    let beyond = back - e.d;
-                    let (ix, iy) = (
-                        x + (beyond + 0.5 * s) * o.inward[0],
-                        y + (beyond + 0.5 * s) * o.inward[1],
-                    );
-                    let inner = bed.sample(ix, iy);
-                    let bed_z = inner.z + inner.dz_dx * (x - ix) + inner.dz_dy * (y - iy);
-                    let depth = stages[k] - bed_z;
-                    if depth > 0.0 {
-                        points.push(BufferPoint {
-                            x,
-                            y,
-                            bed_z,
-                            depth,
-                            area: e.mass / (e.density_per_depth * depth),
-                            vx: e.vx,
-                            vy: e.vy,
-                            boundary: k as u16,
-                        });
+                for c in o.buffer_column(e, stages[k], bed, s, self.dim) {
+                    if e.d - c.back <= -reach {
+                        break;
                     }
-                    back += e.buffer_spacing;
+                    points.push(BufferPoint {
+                        x: c.x,
+                        y: c.y,
+                        bed_z: c.bed_z,
+                        depth: c.depth,
+                        area: e.mass / (e.density_per_depth * c.depth),
+                        vx: e.vx,
+                        vy: e.vy,
+                        boundary: k as u16,
+                    });
                 }
             }
             match o.kind {
@@ -1007,23 +1009,25 @@ impl Simulation {
                         o.pending_m3 = 0.0;
                         let mut seed = Seed::default();
                         for e in edge.iter_mut().flatten() {
-                            let first = e.d - 0.5 * (e.spacing + e.buffer_spacing);
+                            let Some(c) = o.buffer_column(e, stage, &self.bed, spacing, dim).next()
+                            else {
+                                continue;
+                            };
+                            let first = e.d - c.back;
                             let moving_in = e.vx * o.inward[0] + e.vy * o.inward[1] > 0.0;
                             if first >= 0.0 && moving_in {
-                                let back = e.d - first;
-                                let (x, y) = (e.x - back * o.inward[0], e.y - back * o.inward[1]);
-                                seed.x.push(x);
-                                seed.y.push(y);
+                                seed.x.push(c.x);
+                                seed.y.push(c.y);
                                 seed.vx.push(e.vx);
                                 seed.vy.push(e.vy);
                                 seed.mass.push(e.mass);
-                                seed.density.push(dpd * e.gate_depth);
+                                seed.density.push(dpd * c.depth);
                                 o.inflow_m3 += e.mass / rho_w;
                                 *e = EdgeWater {
-                                    x,
-                                    y,
+                                    x: c.x,
+                                    y: c.y,
                                     d: first,
-                                    spacing: e.buffer_spacing,
+                                    spacing: c.spacing,
                                     ..*e
                                 };
                             }
@@ -1114,6 +1118,65 @@ fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64
 }
 
 impl OpenBoundary {
+    /// The points of a level edge's buffer behind the water `e` nearest the edge, outward
+    /// from it and without end (the caller stops at its reach): each stands at the stage with
+    /// `e`'s mass, so its spacing across the edge is that mass at its own depth. Beyond the
+    /// edge the bed goes on with its slope inside, so on a sloping bed the points' depths, and
+    /// their spacings, change outward; one spacing for all (the depth at the edge) made the
+    /// buffer as shallow as the edge throughout, and the water next to it stood low (a lake
+    /// against its own level on a 1 % slope drained 1.5 % of its volume). Stops where the
+    /// stage is below the bed.
+    fn buffer_column<'a>(
+        &'a self,
+        e: &'a EdgeWater,
+        stage: f64,
+        bed: &'a crate::bed::BedSurface,
+        spacing: f64,
+        dim: u8,
+    ) -> impl Iterator<Item = BufferColumnPoint> + 'a {
+        let along = self.slot_width(dim);
+        let at = move |back: f64| {
+            let (x, y) = (e.x - back * self.inward[0], e.y - back * self.inward[1]);
+            // The bed continues from inside the edge with its slope there.
+            let beyond = back - e.d;
+            let (ix, iy) = (
+                x + (beyond + 0.5 * spacing) * self.inward[0],
+                y + (beyond + 0.5 * spacing) * self.inward[1],
+            );
+            let inner = bed.sample(ix, iy);
+            let bed_z = inner.z + inner.dz_dx * (x - ix) + inner.dz_dy * (y - iy);
+            (x, y, bed_z, stage - bed_z)
+        };
+        // The far side of the previous point (first: of `e` itself).
+        let mut side = 0.5 * e.spacing;
+        std::iter::from_fn(move || {
+            // Centre and depth found together (two passes: the bed is linear there).
+            let mut point_spacing = e.buffer_spacing;
+            let mut point = at(side + 0.5 * point_spacing);
+            for _ in 0..2 {
+                if point.3 <= 0.0 {
+                    return None;
+                }
+                point_spacing = e.mass / (e.density_per_depth * point.3 * along);
+                point = at(side + 0.5 * point_spacing);
+            }
+            if point.3 <= 0.0 {
+                return None;
+            }
+            let back = side + 0.5 * point_spacing;
+            side = back + 0.5 * point_spacing;
+            let (x, y, bed_z, depth) = point;
+            Some(BufferColumnPoint {
+                back,
+                x,
+                y,
+                bed_z,
+                depth,
+                spacing: point_spacing,
+            })
+        })
+    }
+
     /// A level edge's slots: per row slot, the water nearest the edge within two spacings
     /// (None where there is none, or where the stage is below the bed), with what its buffer
     /// needs to continue it at the stage.

@@ -126,6 +126,52 @@ fn level_edge_holds_its_stage_at_rest_and_in_flow() {
     }
 }
 
+/// A lake at rest on a 1 % slope against a level edge at its own level (1D, 200 m, 1 m deep at
+/// the shallow end and 3 m at the edge, 2 m spacing) stays at rest: every 10 s to 60 s, every
+/// velocity within 2 cm/s and the level over the last 20 m within 1 cm of the stage; at the end
+/// the volume within 1e-4 of the lake's. (Beyond the edge the bed goes on falling, so the
+/// buffer deepens outward; at one spacing for all its points, the depth at the edge, it was as
+/// shallow as the edge throughout: the lake drained 6 m³ of its 400 through the edge, the level
+/// next to it stood 2.6 cm low and the water moved at 5 cm/s. Reached: 1.3 cm/s, 8.9 mm, 0
+/// m³; the same lake against a wall instead moves at 5 mm/s.)
+#[test]
+fn level_edge_keeps_a_lake_at_rest_on_a_slope() {
+    let json = r#"{"version":1,"dimensions":1,"duration_s":60,
+        "terrain":{"plane":{"extent":[0,200],"z0":2.0,"slope_x":-0.01,"slope_y":0}},
+        "channel":{"width_m":1.0}, "manning":0.0,
+        "initial_water":[{"box":[0,200],"level":3.0}],
+        "boundaries":[{"type":"level","x":200,"level":[[0,3.0]]}],
+        "numerics":{"particle_spacing_m":2}}"#;
+    let p = prepared(json);
+    let pool = pool(1);
+    let mut sim = floodsph_sph::Simulation::from_scenario(&p, &pool).unwrap();
+    let (mut worst_v, mut worst_level) = (0.0f64, 0.0f64);
+    for t in [10.0, 20.0, 30.0, 40.0, 50.0, 60.0] {
+        sim.advance_to(t, &pool).unwrap();
+        let v = sim
+            .snapshot()
+            .iter()
+            .map(|p| p.vx.abs())
+            .fold(0.0, f64::max);
+        worst_v = worst_v.max(v);
+        for x in (180..200).map(|k| k as f64 + 0.5) {
+            let (d, _, _) = sim.probe(x, 0.0).expect("wet");
+            let level = d + (2.0 - 0.01 * x);
+            worst_level = worst_level.max((level - 3.0).abs());
+        }
+    }
+    let volume = sim.volume_m3();
+    println!(
+        "lake on a slope against its level: max |v| {worst_v:.2e} m/s, level next to the edge off by up to {worst_level:.2e} m, volume {volume:.6} m³ (400)"
+    );
+    assert!(worst_v <= 0.02, "max |v| {worst_v}");
+    assert!(
+        worst_level <= 0.01,
+        "level next to the edge off by {worst_level}"
+    );
+    assert!((volume - 400.0).abs() <= 0.04, "volume {volume}");
+}
+
 /// 2D: a lake at rest against a level edge at its own level (a 5 m wide channel, walls along
 /// its sides, 0.5 m spacing) stays at rest: after 30 s every velocity along the centre line
 /// within 5 mm/s (reached: 0.5 mm/s) and the depth half a spacing from the edge within 0.5 %
