@@ -282,15 +282,17 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         "- **M1/M2** (`paper_m{1,2}_{1d_100m,2d_100m,2d_10m}.json`): inflow of q x width at x = 0 \
          (no velocity: the engine derives the normal depth), a `level` boundary at the downstream \
          depth at x = L. Initial water: the expected profile in 1 km boxes (depth at each box's \
-         centre, velocity q/d), so that the run starts near the steady state. The 2D files set \
-         `smoothing_ratio` 1.6 (the case gives none): where the water deepens downstream the \
-         particles, entering in rows, are packed up to 2.5 times closer along the channel than \
-         across it, and at the default 1.2 a transverse mode of that lattice grows from round-off \
-         until the rows break up (the cross-channel noise the paper blames on its walls). At \
-         100 m, Error d / vx / vy at 1.2, 1.4, 1.5, 1.6 and 1.8 (commit 45ba6e9): M1 0.166 / \
-         9.9e-2 / 2.7e-2 (never steady), 2.7e-2 / 8.4e-3 / 3e-12, 2.5e-2 / 6.4e-3 / 2.6e-5, \
-         1.9e-2 / 6.0e-3 / 1e-10, 2.8e-2 / 1.0e-2 / 2e-9; M2 6.0e-2 / 2.8e-2 / 4e-15, 9.1e-2 / \
-         2.7e-2 / 2e-12, 4.5e-2 / 3.0e-2 / 3e-7, 4.0e-2 / 2.7e-2 / 9e-11, 6.8e-2 / 2.8e-2 / 2e-13.",
+         centre, velocity q/d), so that the run starts near the steady state. The 2D M1 files set \
+         `smoothing_ratio` 1.6 (the case gives none): where the water deepens toward the 5 m \
+         stage the particles, entering in rows, are packed up to 2.5 times closer along the \
+         channel than across it, and at the default 1.2 a transverse mode of that lattice grows \
+         from round-off until the rows break up (the cross-channel noise the paper blames on its \
+         walls). M2's water thins downstream, its lattice is not compressed, and its files keep \
+         1.2. At 100 m (commit 71a6861), Error d / vx / vy at ratios 1.2, 1.4, 1.6, 1.8 and \
+         2.0: M1 0.141 / 5.6e-2 / 6.1e-2 (never steady), 1.1e-2 / 2.0e-3 / 5e-12, 9.3e-3 / \
+         3.0e-3 / 1e-9, 7.3e-3 / 1.4e-3 / 5e-8, 5.5e-3 / 1.5e-3 / 1e-12; M2 1.9e-2 / 1.8e-2 / \
+         3e-15, 2.6e-2 / 2.1e-2 / 1e-12, 1.7e-2 / 3.1e-2 / 3e-11, 2.9e-2 / 3.3e-2 / 3e-14, \
+         2.6e-2 / 3.6e-2 / 9e-16.",
         "- **Waves** (`paper_wave_*.json`): 2D, 15 km x 60 m, 10 m spacing; the paper gives the \
          hydrographs only as figures: a linear rise from the base flow to the peak at half the \
          time base and a linear fall back. Downstream a constant outflow at the base flow (as the \
