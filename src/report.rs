@@ -6,10 +6,14 @@
 //! and draws. A case that fails (diverges, or is refused) is reported as such, never dropped.
 
 use anyhow::Context;
+use floodsph_cases::channel_fv;
 use floodsph_cases::ea::{self, TEST2_POINT_BED_M, TEST3_TROUGH_BED_M};
 use floodsph_cases::metrics::stations_from_gauges;
 use floodsph_cases::paper::{self, GvfCase, TABLE5};
-use floodsph_cases::waves::{loop_width_m, peak, rating_curve};
+use floodsph_cases::waves::{
+    loop_width_m, peak, rating_curve, ATTENUATION, ATTENUATION_CHANNEL, TRANSLATION,
+    TRANSLATION_CHANNEL,
+};
 use floodsph_cases::{inflow_volume_m3, load_scenario, profile_errors, reference_profile};
 use floodsph_scenario::Prepared;
 use plotters::prelude::*;
@@ -90,6 +94,9 @@ const EA2_CASES: [(&str, Option<u32>); 5] = [
 ];
 /// Width of the wave channel (m): the 2D point gauges' discharge is width x depth x vx.
 const WAVE_WIDTH_M: f64 = 60.0;
+/// Cell size of the finite-volume reference of the wave cases (m): within 0.8 % of 5 m cells at
+/// the last station (crates/cases tests).
+const REFERENCE_CELL_M: f64 = 2.5;
 
 /// What the report reads of a run: the solver's summary and gauges.
 struct CaseOutput {
@@ -581,19 +588,49 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
          attenuation and narrowly for translation. Loop width: the largest level difference \
          between rising and falling limb at equal discharge, at x = 7500 m.\n"
     )?;
-    writeln!(md, "| run | peak Q at x = 500 m (m³/s, at s) | peak Q at x = 14500 m | ratio | loop width at 7500 m (m) | status | wall (s) | volume error (%) |")?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    writeln!(
+        md,
+        "Reference for the runs with a free outflow: the same shallow-water equations in 1D (a wide \
+         channel, as the 2D channel's frictionless walls make it), solved by a second-order \
+         finite-volume scheme on {REFERENCE_CELL_M} m cells (`crates/cases/src/channel_fv.rs`). The \
+         kinematic-wave expectation, a peak that translates unchanged, is not what these \
+         equations do in the translation case: it runs at Froude numbers 1.5–1.8, where uniform \
+         flow with Manning friction is unstable (above 3/2), and the front steepens into a bore \
+         behind which the peak grows.\n"
+    )?;
+    writeln!(md, "| run | peak Q at x = 500 m (m³/s, at s) | peak Q at x = 14500 m | ratio | reference peak at 500 m / 14500 m | peak at 14500 m against the reference | loop width at 7500 m (m) | status | wall (s) | volume error (%) |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
+    let reference_peaks = |file: &str, duration_s: f64| -> Option<(f64, f64)> {
+        if !file.ends_with("_free.json") {
+            return None;
+        }
+        let (channel, hydrograph) = if file.contains("translation") {
+            (TRANSLATION_CHANNEL, TRANSLATION)
+        } else {
+            (ATTENUATION_CHANNEL, ATTENUATION)
+        };
+        let series = channel_fv::discharge_series(
+            &channel,
+            &hydrograph,
+            duration_s,
+            REFERENCE_CELL_M,
+            &[500.0, 14500.0],
+            20.0,
+        );
+        let top = |s: &[(f64, f64)]| s.iter().map(|p| p.1).fold(0.0, f64::max);
+        Some((top(&series[0]), top(&series[1])))
+    };
     let mut wave_figs = vec![];
     for file in WAVE_CASES {
         if !wanted(file, false) {
-            writeln!(md, "| {file} | not run | | | | | | |")?;
+            writeln!(md, "| {file} | not run | | | | | | | | |")?;
             continue;
         }
         let r = run_one(file);
         let Some((_, o)) = r.ok() else {
             writeln!(
                 md,
-                "| {file} | failed: {} | | | | | | |",
+                "| {file} | failed: {} | | | | | | | | |",
                 r.result.as_ref().err().cloned().unwrap_or_default()
             )?;
             continue;
@@ -611,9 +648,17 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
             _ => "–".into(),
         };
         let s = &o.summary;
+        let (reference, against) = match (reference_peaks(file, s.simulated_s), p_last) {
+            (Some((a, b)), Some((_, q))) => (
+                format!("{a:.0} / {b:.0}"),
+                format!("{:+.1} %", 100.0 * (q / b - 1.0)),
+            ),
+            (Some((a, b)), None) => (format!("{a:.0} / {b:.0}"), "–".into()),
+            _ => ("–".into(), "–".into()),
+        };
         writeln!(
             md,
-            "| {file} | {} | {} | {ratio} | {} | {} | {:.0} | {:.1e} |",
+            "| {file} | {} | {} | {ratio} | {reference} | {against} | {} | {} | {:.0} | {:.1e} |",
             fmt_peak(p_first),
             fmt_peak(p_last),
             loop_w.map_or("–".into(), |w| format!("{w:.3}")),

@@ -4,11 +4,13 @@
 //! ([`hydraulics`]), the paper's error metrics and the readers that turn a run into stations
 //! ([`metrics`]), the flood-wave hydrographs and rating curves ([`waves`]), the Environment
 //! Agency tests' data ([`ea`]), the paper's own figures ([`paper`]) and the exact steady flows
-//! over Goutal & Maurel's bump, with and without a hydraulic jump ([`bump`]).
+//! over Goutal & Maurel's bump, with and without a hydraulic jump ([`bump`]), and a fine
+//! finite-volume solution of the flood-wave channel ([`channel_fv`]).
 //!
 //! Pure computation; used by the tests in `tests/` and by `floodsph report`.
 
 pub mod bump;
+pub mod channel_fv;
 pub mod dam_break;
 pub mod ea;
 pub mod hydraulics;

@@ -134,3 +134,69 @@ fn loop_width_of_a_loop_and_of_a_line() {
     let w = loop_width_m(&looped);
     assert!((w - 0.2).abs() < 0.011, "{w}");
 }
+
+/// The finite-volume reference of the wave channel holds uniform flow at normal depth, and
+/// converges: the translation case's peak at 14.5 km agrees within 1.5 % between 10 m and 5 m
+/// cells (and within 0.8 % of 2.5 m cells: 866.1 against 872.4 m³/s, not run here). Its physics: at Froude numbers 1.5-1.8 (translation) the peak grows behind the
+/// steepened front (above 3/2, uniform flow with Manning friction is unstable), while the
+/// subcritical attenuation case's peak falls.
+#[test]
+fn wave_channel_reference_holds_uniform_flow_and_converges() {
+    use crate::channel_fv::discharge_series;
+    use crate::waves::{Hydrograph, ATTENUATION_CHANNEL, TRANSLATION_CHANNEL};
+    let steady = Hydrograph {
+        peak_m3_s: TRANSLATION.base_m3_s,
+        ..TRANSLATION
+    };
+    let uniform = discharge_series(
+        &TRANSLATION_CHANNEL,
+        &steady,
+        600.0,
+        10.0,
+        &[500.0, 14500.0],
+        100.0,
+    );
+    for series in &uniform {
+        for &(t, q) in series {
+            assert!((q - 150.0).abs() < 1e-9 * 150.0, "uniform flow: {q} at {t}");
+        }
+    }
+    let stations = [500.0, 7500.0, 14500.0];
+    let peak = |s: &[(f64, f64)]| s.iter().map(|p| p.1).fold(0.0, f64::max);
+    let coarse = discharge_series(
+        &TRANSLATION_CHANNEL,
+        &TRANSLATION,
+        2500.0,
+        10.0,
+        &stations,
+        20.0,
+    );
+    let fine = discharge_series(
+        &TRANSLATION_CHANNEL,
+        &TRANSLATION,
+        2500.0,
+        5.0,
+        &stations,
+        20.0,
+    );
+    let (first, last, last_coarse) = (peak(&fine[0]), peak(&fine[2]), peak(&coarse[2]));
+    println!(
+        "translation reference: peak {first:.1} at 500 m, {last:.1} at 14.5 km (5 m cells), {last_coarse:.1} (10 m)"
+    );
+    assert!(
+        (last - last_coarse).abs() <= 0.015 * last,
+        "{last} vs {last_coarse}"
+    );
+    assert!(last > 1.05 * first, "translation peak {first} -> {last}");
+    let att = discharge_series(
+        &ATTENUATION_CHANNEL,
+        &ATTENUATION,
+        7000.0,
+        10.0,
+        &stations,
+        20.0,
+    );
+    let (a0, a1) = (peak(&att[0]), peak(&att[2]));
+    println!("attenuation reference: peak {a0:.1} at 500 m, {a1:.1} at 14.5 km (10 m cells)");
+    assert!(a1 < 0.6 * a0, "attenuation peak {a0} -> {a1}");
+}

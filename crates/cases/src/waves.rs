@@ -1,6 +1,7 @@
 //! Flood waves in a straight channel (CASES.md B): the inflow hydrographs, and what is judged of
 //! a run: peaks along the channel and the rating curve (discharge against level) at a station.
 
+use crate::channel_fv::WaveChannel;
 use floodsph_results::GaugeSeries;
 
 /// A triangular flood hydrograph on a base flow: from `base` at `start_s`, a linear rise to
@@ -27,6 +28,22 @@ pub const TRANSLATION: Hydrograph = Hydrograph {
     peak_m3_s: 800.0,
     start_s: 0.0,
     time_base_s: 1500.0,
+};
+
+/// The channels of the two wave cases (CASES.md B): 15 km x 60 m, minimum friction depth 0.05 m.
+pub const TRANSLATION_CHANNEL: WaveChannel = WaveChannel {
+    length_m: 15000.0,
+    width_m: 60.0,
+    slope: 0.01,
+    manning: 0.02,
+    min_friction_depth_m: 0.05,
+};
+pub const ATTENUATION_CHANNEL: WaveChannel = WaveChannel {
+    length_m: 15000.0,
+    width_m: 60.0,
+    slope: 0.001,
+    manning: 0.03,
+    min_friction_depth_m: 0.05,
 };
 
 impl Hydrograph {
