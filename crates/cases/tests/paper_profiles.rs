@@ -57,14 +57,16 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     assert_eq!(s.particles_lost, 0);
 }
 
+/// Reached: Error d 2.70e-3 at x = 5650 (bar 2.84e-3), Error vx 6.7e-4 at x = 5050 (bar 8.7e-4).
+/// Before the level buffer was spaced at each point's own depth and by the lattice sum: 1.90e-2
+/// and 5.21e-3; what is left is mostly the gauges' reading of a lattice passing them (±0.15 %).
 #[test]
-#[ignore = "reached (session 5, level buffer spaced at each point's own depth): Error d 5.21e-3 at x = 6050 vs bar 2.84e-3 (paper 1.42e-2), Error vx 1.18e-3 at x = 5350 vs bar 8.7e-4 (paper 4.36e-3); was 1.90e-2 with one buffer spacing for all points; inflow (80000 m3) and balance (2e-13 %) pass"]
 fn m1_1d_100m() {
     check("paper_m1_1d_100m.json", M1_1D, 0);
 }
 
 #[test]
-#[ignore = "reached (session 5): Error d 2.69e-2 at x = 16550 vs bar 1.16e-2 (paper 5.8e-2) and Error vx 1.86e-2 at x = 16350 vs bar 4.9e-3 (paper 2.45e-2), the last stations before the 1 m control, where the drawdown is steepest and a kernel of about 120 m smooths it; was 8.0e-2 with one buffer spacing for all points; inflow and balance pass"]
+#[ignore = "reached (session 5): Error d 2.74e-2 at x = 16550 vs bar 1.16e-2 (paper 5.8e-2) and Error vx 1.87e-2 at x = 16350 vs bar 4.9e-3 (paper 2.45e-2), the last stations before the 1 m control, where the drawdown is steepest and a kernel of about 120 m smooths it; was 8.0e-2 with one buffer spacing for all points; inflow and balance pass"]
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }

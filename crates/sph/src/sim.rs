@@ -151,9 +151,10 @@ pub(crate) struct Seed {
     pub density: Vec<f64>,
 }
 
-/// The grad-h factor Ω = α / (D ρ) of a particle inside a regular lattice of unit spacing and
-/// unit mass with h = `ratio` (scale-free: any spacing gives the same).
-fn lattice_omega(kernel: &CubicSpline, dim: u8, ratio: f64) -> f64 {
+/// A particle inside a regular lattice of unit spacing and unit mass with h = `ratio`
+/// (scale-free: any spacing gives the same): its SPH density Σ_j W (the lattice sum, 1 for an
+/// exact quadrature) and its grad-h factor Ω = α / (D ρ).
+fn lattice_sums(kernel: &CubicSpline, dim: u8, ratio: f64) -> (f64, f64) {
     let reach = (2.0 * ratio).ceil() as i32;
     let (mut sum, mut alpha) = (0.0, 0.0);
     let cross = if dim == 1 { 0..=0 } else { -reach..=reach };
@@ -165,7 +166,8 @@ fn lattice_omega(kernel: &CubicSpline, dim: u8, ratio: f64) -> f64 {
             alpha -= r * dw;
         }
     }
-    (alpha / (dim as f64 * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
+    let omega = (alpha / (dim as f64 * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1);
+    (sum, omega)
 }
 
 impl Simulation {
@@ -173,14 +175,13 @@ impl Simulation {
         let dim = params.dim;
         let domain = Domain::of(&prepared.bed, dim);
         let h0 = params.smoothing_ratio * params.spacing_m;
-        let open = OpenBoundaries::of(prepared, &domain, params.spacing_m);
+        let mut open = OpenBoundaries::of(prepared, &domain, params.spacing_m);
         let walls = Walls::of(&domain, 2.0 * h0 * SEARCH_MARGIN, &open.edges());
         let n = seed.x.len();
         let kernel = CubicSpline::new(dim);
-        let buffer_pressure = GRAVITY
-            / (2.0
-                * params.density_per_depth
-                * lattice_omega(&kernel, dim, params.smoothing_ratio));
+        let (lattice_sum, lattice_omega) = lattice_sums(&kernel, dim, params.smoothing_ratio);
+        open.lattice_sum = lattice_sum;
+        let buffer_pressure = GRAVITY / (2.0 * params.density_per_depth * lattice_omega);
         let mut sim = Simulation {
             kernel,
             buffer_pressure,
@@ -1416,14 +1417,17 @@ impl<'a> FrictionModel<'a> {
 mod tests {
     use super::*;
 
-    /// Ω on a regular lattice at h = 1.2 spacings (the buffers' pressure term): the grad-h
-    /// factor of the cubic spline, summed directly (1D: 1.0205, 2D: 0.9910).
+    /// The SPH density and Ω on a regular lattice at h = 1.2 spacings (the buffers' spacing
+    /// and pressure term), summed directly: 1D 1.0018 and 1.0205, 2D 0.99976 and 0.9910 (the
+    /// sums checked by hand: 1D (1 + 2 x 0.39236 + 2 x 0.00926) x 2 / (3 x 1.2)).
     #[test]
-    fn lattice_omega_of_the_cubic_spline() {
-        let one = lattice_omega(&CubicSpline::new(1), 1, 1.2);
-        let two = lattice_omega(&CubicSpline::new(2), 2, 1.2);
-        assert!((one - 1.0205).abs() < 1e-4, "1D {one}");
-        assert!((two - 0.9910).abs() < 1e-4, "2D {two}");
+    fn lattice_sums_of_the_cubic_spline() {
+        let (sum_1d, omega_1d) = lattice_sums(&CubicSpline::new(1), 1, 1.2);
+        let (sum_2d, omega_2d) = lattice_sums(&CubicSpline::new(2), 2, 1.2);
+        assert!((sum_1d - 1.0018).abs() < 1e-4, "1D sum {sum_1d}");
+        assert!((omega_1d - 1.0205).abs() < 1e-4, "1D {omega_1d}");
+        assert!((sum_2d - 0.99976).abs() < 1e-5, "2D sum {sum_2d}");
+        assert!((omega_2d - 0.9910).abs() < 1e-4, "2D {omega_2d}");
     }
 
     /// 2D parameters for the friction tests.

@@ -82,7 +82,8 @@ fn free_outflow_does_not_reflect_uniform_flow() {
 /// last 100 m (which nothing from the inflow end has reached yet), the depth and the depth next
 /// to the edge within 0.3 % of the stage, the velocity within 1 % of the inflow's. (The buffer
 /// pushed with Ω = 1 where water on a lattice has Ω = 1.02 in 1D: the water inside stood
-/// 0.8–1.2 % deep.)
+/// 0.8–1.2 % deep. Reached: −0.13 % at the gauges, whose sum Σ m W reads a lattice's mass per
+/// length, while the particles' own SPH depth, the lattice sum 1.0018 times it, is the stage.)
 #[test]
 fn level_edge_holds_its_stage_at_rest_and_in_flow() {
     for u in [0.0, 0.5, 2.0] {
@@ -133,7 +134,8 @@ fn level_edge_holds_its_stage_at_rest_and_in_flow() {
 /// buffer deepens outward; at one spacing for all its points, the depth at the edge, it was as
 /// shallow as the edge throughout: the lake drained 6 m³ of its 400 through the edge, the level
 /// next to it stood 2.6 cm low and the water moved at 5 cm/s. Reached: 1.3 cm/s, 8.9 mm, 0
-/// m³; the same lake against a wall instead moves at 5 mm/s.)
+/// m³ before the lattice-sum spacing, 5.4 mm/s, 6.6 mm, 0 m³ after it; the same lake against
+/// a wall moves at 5 mm/s.)
 #[test]
 fn level_edge_keeps_a_lake_at_rest_on_a_slope() {
     let json = r#"{"version":1,"dimensions":1,"duration_s":60,
