@@ -295,11 +295,11 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
          channel than across it, and at the default 1.2 a transverse mode of that lattice grows \
          from round-off until the rows break up (the cross-channel noise the paper blames on its \
          walls). M2's water thins downstream, its lattice is not compressed, and its files keep \
-         1.2. At 100 m (commit 71a6861), Error d / vx / vy at ratios 1.2, 1.4, 1.6, 1.8 and \
-         2.0: M1 0.141 / 5.6e-2 / 6.1e-2 (never steady), 1.1e-2 / 2.0e-3 / 5e-12, 9.3e-3 / \
-         3.0e-3 / 1e-9, 7.3e-3 / 1.4e-3 / 5e-8, 5.5e-3 / 1.5e-3 / 1e-12; M2 1.9e-2 / 1.8e-2 / \
-         3e-15, 2.6e-2 / 2.1e-2 / 1e-12, 1.7e-2 / 3.1e-2 / 3e-11, 2.9e-2 / 3.3e-2 / 3e-14, \
-         2.6e-2 / 3.6e-2 / 9e-16.",
+         1.2. At 100 m (commit cf477f1), Error d / vx / vy at ratios 1.2, 1.4, 1.6, 1.8 and \
+         2.0: M1 0.195 / 9.7e-2 / 6.0e-2 (never steady), 1.2e-2 / 2.5e-3 / 1e-12, 5.9e-3 / \
+         1.7e-3 / 1e-9, 6.3e-3 / 1.1e-3 / 6e-10, 5.5e-3 / 1.5e-3 / 2e-12; M2 1.9e-2 / 1.8e-2 / \
+         2e-15, 2.7e-2 / 2.1e-2 / 2e-12, 1.7e-2 / 3.1e-2 / 8e-11, 2.9e-2 / 3.2e-2 / 8e-14, \
+         2.6e-2 / 3.6e-2 / 1e-15.",
         "- **Waves** (`paper_wave_*.json`): 2D, 15 km x 60 m, 10 m spacing; the paper gives the \
          hydrographs only as figures: a linear rise from the base flow to the peak at half the \
          time base and a linear fall back. Downstream a constant outflow at the base flow (as the \
