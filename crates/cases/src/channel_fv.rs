@@ -18,7 +18,7 @@
 //! subcritical; downstream a transmissive (zero-gradient) edge, as the scenarios' `free` edge.
 
 use crate::waves::Hydrograph;
-use crate::GRAVITY;
+use crate::{Channel, Section, GRAVITY};
 
 /// A wide rectangular channel on a constant slope.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,9 +32,17 @@ pub struct WaveChannel {
 }
 
 impl WaveChannel {
-    /// Normal depth of a discharge per unit width q (m²/s): q = d^{5/3} √S / n.
+    /// Normal depth of a discharge per unit width q (m²/s), wide channel (R = d).
     pub fn normal_depth(&self, q: f64) -> f64 {
-        (q * self.manning / self.slope.sqrt()).powf(0.6)
+        let channel = Channel {
+            slope: self.slope,
+            manning: self.manning,
+            q,
+            section: Section::Wide,
+        };
+        channel
+            .normal_depth()
+            .expect("a wave channel slopes down and has friction")
     }
 }
 
@@ -68,6 +76,11 @@ pub fn discharge_series(
         }
     };
     let mut scratch = Scratch::new(cells);
+    // Heun's first stage, kept between steps (no allocation per step).
+    let mut stage = State {
+        depth: vec![0.0; cells],
+        discharge: vec![0.0; cells],
+    };
     let (mut t, mut next_output) = (0.0, 0.0);
     while t < duration_s {
         if t >= next_output - 1e-9 {
@@ -85,19 +98,15 @@ pub fn discharge_series(
             .min(duration_s - t);
         // Heun: u1 = u + dt L(u); u = (u + u1 + dt L(u1)) / 2.
         rates(channel, &state, q_of(t), dx, &mut scratch);
-        let stage = State {
-            depth: (0..cells)
-                .map(|i| state.depth[i] + dt * scratch.d_rate[i])
-                .collect(),
-            discharge: (0..cells)
-                .map(|i| state.discharge[i] + dt * scratch.q_rate[i])
-                .collect(),
-        };
-        let (d0, q0) = (state.depth.clone(), state.discharge.clone());
+        for i in 0..cells {
+            stage.depth[i] = state.depth[i] + dt * scratch.d_rate[i];
+            stage.discharge[i] = state.discharge[i] + dt * scratch.q_rate[i];
+        }
         rates(channel, &stage, q_of(t + dt), dx, &mut scratch);
         for i in 0..cells {
-            state.depth[i] = 0.5 * (d0[i] + stage.depth[i] + dt * scratch.d_rate[i]);
-            state.discharge[i] = 0.5 * (q0[i] + stage.discharge[i] + dt * scratch.q_rate[i]);
+            state.depth[i] = 0.5 * (state.depth[i] + stage.depth[i] + dt * scratch.d_rate[i]);
+            state.discharge[i] =
+                0.5 * (state.discharge[i] + stage.discharge[i] + dt * scratch.q_rate[i]);
         }
         t += dt;
     }

@@ -276,8 +276,6 @@ struct EdgeWater {
     spacing: f64,
     /// The stage's depth at its slot.
     gate_depth: f64,
-    /// The spacing across the edge of the buffer that continues it: its mass at the stage.
-    buffer_spacing: f64,
     /// ρw (1D: ρw x channel width): density = this x depth.
     density_per_depth: f64,
 }
@@ -1164,7 +1162,9 @@ impl OpenBoundary {
         let mut side = 0.5 * e.spacing;
         std::iter::from_fn(move || {
             // Centre and depth found together (two passes: the bed is linear there).
-            let mut point_spacing = lattice_sum * e.buffer_spacing;
+            // First guess: the spacing at the stage's depth at the slot.
+            let mut point_spacing =
+                lattice_sum * e.mass / (e.density_per_depth * e.gate_depth * along);
             let mut point = at(side + 0.5 * point_spacing);
             for _ in 0..2 {
                 if point.3 <= 0.0 {
@@ -1231,7 +1231,6 @@ impl OpenBoundary {
                 vy: water.vy[i],
                 spacing: m / (rho * along),
                 gate_depth,
-                buffer_spacing: m / (dpd * gate_depth * along),
                 density_per_depth: dpd,
             });
         }
