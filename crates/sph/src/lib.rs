@@ -372,6 +372,19 @@ impl Simulation {
         self.steps
     }
 
+    /// Steps whose density pass was redone with the wide neighbour lists, because a
+    /// particle's smoothing length outgrew the narrow ones (for tests and diagnostics).
+    pub fn widened_steps(&self) -> u64 {
+        self.widened_steps
+    }
+
+    /// Build every step's neighbour lists at the wide margin, as before the narrow lists:
+    /// the reference the narrow lists are tested against.
+    #[doc(hidden)]
+    pub fn always_wide_lists(&mut self) {
+        self.wide_search_steps = u32::MAX;
+    }
+
     /// Simulated time (s).
     pub fn time_s(&self) -> f64 {
         self.t

@@ -34,6 +34,9 @@ pub struct CellGrid {
     sorted_x: Vec<f64>,
     sorted_y: Vec<f64>,
     sorted_radius: Vec<f64>,
+    /// The largest of `sorted_radius`: a query need not reach farther than this or its own
+    /// radius.
+    largest_radius: f64,
 }
 
 impl CellGrid {
@@ -126,11 +129,7 @@ impl CellGrid {
 
     fn fill_sorted(&mut self, x: &[f64], y: &[f64], radius: &[f64]) {
         let points = &self.points;
-        for (out, from) in [
-            (&mut self.sorted_x, x),
-            (&mut self.sorted_y, y),
-            (&mut self.sorted_radius, radius),
-        ] {
+        for (out, from) in [(&mut self.sorted_x, x), (&mut self.sorted_y, y)] {
             out.clear();
             out.par_extend(
                 points
@@ -139,6 +138,23 @@ impl CellGrid {
                     .map(|&p| from[p as usize]),
             );
         }
+        self.fill_radius(radius);
+    }
+
+    fn fill_radius(&mut self, radius: &[f64]) {
+        self.sorted_radius.clear();
+        self.sorted_radius.par_extend(
+            self.points
+                .par_iter()
+                .with_min_len(4096)
+                .map(|&p| radius[p as usize]),
+        );
+        self.largest_radius = self
+            .sorted_radius
+            .par_iter()
+            .with_min_len(4096)
+            .cloned()
+            .reduce(|| 0.0, f64::max);
     }
 
     /// Write to `out` from `*used` on every point j with |(x, y) - x_j| < max(r, radius_j),
@@ -284,15 +300,28 @@ impl PointIndex {
         }
     }
 
+    /// Replace the radii that [`Self::append_within`] tests against (`radius[i]` for point
+    /// i, at most the radius it was built with) and keep the grids: the lists then come out
+    /// in the same order, less the pairs the smaller radii leave out.
+    #[inline(never)]
+    pub fn set_query_radius(&mut self, radius: &[f64]) {
+        for grid in &mut self.levels {
+            if !grid.points.is_empty() {
+                grid.fill_radius(radius);
+            }
+        }
+    }
+
     /// Write to `out` from `*used` on every point j with |(x, y) - x_j| < max(r, radius_j),
-    /// level by level, cell by cell, and advance `*used` past them (`out` only grows).
+    /// level by level, cell by cell, and advance `*used` past them (`out` only grows). Only
+    /// the cells within max(r, the level's largest radius) are scanned, in the grid's order.
     #[inline]
     pub fn append_within(&self, x: f64, y: f64, r: f64, out: &mut Vec<u32>, used: &mut usize) {
-        for (grid, &reach) in self.levels.iter().zip(&self.reach) {
+        for grid in &self.levels {
             if grid.points.is_empty() {
                 continue;
             }
-            grid.append_within((x, y, r), r.max(reach), out, used);
+            grid.append_within((x, y, r), r.max(grid.largest_radius), out, used);
         }
     }
 

@@ -23,6 +23,15 @@ pub const WATER_DENSITY: f64 = 1000.0;
 pub(crate) const MAX_SMOOTHING_GROWTH: f64 = 25.0;
 /// Neighbour lists cover this multiple of the predicted smoothing length.
 pub(crate) const SEARCH_MARGIN: f64 = 1.2;
+/// The lists are first built for this multiple, which nearly every particle's smoothing
+/// length stays within (it departs from the continuity prediction by a second-order amount);
+/// a step in which one does not is redone at [`SEARCH_MARGIN`] (see `evaluate`). The cell
+/// grids are built for the wide margin either way, so the narrow lists are the wide ones less
+/// pairs beyond every support, in the same order: the results are the same bits.
+const NARROW_SEARCH_MARGIN: f64 = 1.05;
+/// After a redone step, the lists stay wide for this many steps (a scene whose fronts keep
+/// outgrowing the narrow margin would otherwise redo most steps).
+const WIDE_SEARCH_STEPS: u32 = 20;
 /// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap.
 const DENSITY_TOLERANCE: f64 = 1e-8;
 const DENSITY_MAX_ITERATIONS: usize = 30;
@@ -105,8 +114,18 @@ pub struct Simulation {
     /// it still matches the densities and the particles (see `update_friction_radius`).
     friction_radius_power: Vec<f64>,
     friction_radius_valid: bool,
-    /// Search radius 2 H of each point for this step.
+    /// Search radius 2 H of each point for this step, at the wide margin: the cell grids and
+    /// the ghosts are built for it.
     search_radius: Vec<f64>,
+    /// The radius the lists and the density's limit on h use: the narrow margin's, or
+    /// `search_radius` while the lists are wide (see [`NARROW_SEARCH_MARGIN`]).
+    list_radius: Vec<f64>,
+    /// Steps left with wide lists, and the continuity prediction of the density kept for a
+    /// redone density pass.
+    pub(crate) wide_search_steps: u32,
+    warm_density: Vec<f64>,
+    /// Steps whose density pass was redone with wide lists.
+    pub(crate) widened_steps: u64,
     /// Bed elevation under each point (a ghost carries its source's, so the mirrored surface is
     /// level with the real one).
     pub(crate) bed_z: Vec<f64>,
@@ -213,6 +232,10 @@ impl Simulation {
             friction_radius_power: Vec::new(),
             friction_radius_valid: false,
             search_radius: vec![0.0; n],
+            list_radius: vec![0.0; n],
+            wide_search_steps: 0,
+            warm_density: Vec::new(),
+            widened_steps: 0,
             bed_z: vec![0.0; n],
             bed_under: vec![BedSample::default(); n],
             vx: seed.vx,
@@ -438,10 +461,28 @@ impl Simulation {
     fn evaluate(&mut self, dt: f64) {
         self.friction_radius_valid = false;
         self.prepare_neighbours(dt);
-        self.compute_density();
+        if self.compute_density() {
+            self.widen_lists();
+            self.compute_density();
+        }
         self.compute_velocity_gradients();
         self.compute_forces();
         self.update_smoothing_floor();
+    }
+
+    /// Rebuild the lists at the wide margin and restore the density's warm start, after a
+    /// particle's smoothing length reached the narrow margin's limit.
+    #[inline(never)]
+    fn widen_lists(&mut self) {
+        let n = self.n;
+        self.density[..n].copy_from_slice(&self.warm_density[..n]);
+        self.list_radius.clear();
+        self.list_radius.extend_from_slice(&self.search_radius);
+        self.cells.set_query_radius(&self.list_radius);
+        self.lists
+            .build(&self.cells, &self.x, &self.y, &self.list_radius, n);
+        self.wide_search_steps = WIDE_SEARCH_STEPS;
+        self.widened_steps += 1;
     }
 
     /// The floor of each fluid particle's h for the next step: [`SMOOTHING_FLOOR_FRACTION`] of
@@ -501,6 +542,8 @@ impl Simulation {
         let n = self.n;
         let p = &self.params;
         let h_max = p.max_smoothing_length;
+        let narrow = self.wide_search_steps == 0;
+        self.wide_search_steps = self.wide_search_steps.saturating_sub(1);
         self.search_radius.truncate(n);
         self.search_radius.resize(n, 0.0);
         let (drho_dt, constant, current_h, floor) = (
@@ -529,11 +572,44 @@ impl Simulation {
         let order = std::mem::take(&mut self.sort_grid.points);
         self.permute(&order);
         self.sort_grid.points = order;
+        // The list radius of each (now sorted) particle: narrowed where the wide one is not
+        // capped at h_max (a capped one does not tell h).
+        let shrink = if narrow {
+            NARROW_SEARCH_MARGIN / SEARCH_MARGIN
+        } else {
+            1.0
+        };
+        let wide_cap = 2.0 * h_max;
+        if narrow {
+            self.warm_density.clear();
+            self.warm_density.extend_from_slice(&self.density[..n]);
+        }
+        self.list_radius.clear();
+        self.list_radius
+            .par_extend(self.search_radius[..n].par_iter().map(|&r| {
+                if r < wide_cap {
+                    shrink * r
+                } else {
+                    r
+                }
+            }));
         self.add_ghosts();
         self.cells
             .build(&self.x, &self.y, &self.search_radius, cell_size);
+        // A ghost lists at its source's radius; the other points (buffers, outfalls) at their
+        // own.
+        let ghosts = self.ghost_source.len();
+        for k in 0..ghosts {
+            let source = self.ghost_source[k] as usize;
+            self.list_radius.push(self.list_radius[source]);
+        }
+        self.list_radius
+            .extend_from_slice(&self.search_radius[n + ghosts..]);
+        if narrow {
+            self.cells.set_query_radius(&self.list_radius);
+        }
         self.lists
-            .build(&self.cells, &self.x, &self.y, &self.search_radius, n);
+            .build(&self.cells, &self.x, &self.y, &self.list_radius, n);
     }
 
     /// Every per-point array that holds ghosts after the fluid particles during a step.
@@ -835,31 +911,33 @@ impl Simulation {
     /// once and kept in a per-thread buffer; the iterations then sum over it (same pairs, same
     /// order as over the list, so the result does not depend on the buffer).
     #[inline(never)]
-    fn compute_density(&mut self) {
+    fn compute_density(&mut self) -> bool {
         let n = self.n;
         let p = &self.params;
         let kernel = self.kernel;
         let dim = p.dim as f64;
         let total = self.x.len();
-        let (x, y, mass, lists, radius) = (
+        let (x, y, mass, lists, radius, wide_radius) = (
             &self.x[..total],
             &self.y[..total],
             &self.mass[..total],
             &self.lists,
+            &self.list_radius,
             &self.search_radius,
         );
         let (constant, floor) = (&self.smoothing_constant, &self.smoothing_floor);
         let g = GRAVITY;
         let density_per_depth = p.density_per_depth;
-        (
+        let narrow_limit_reached = (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
             &mut self.pressure[..n],
         )
             .into_par_iter()
             .enumerate()
-            .for_each(|(i, (rho_out, h_out, pressure_out))| {
+            .map(|(i, (rho_out, h_out, pressure_out))| {
                 let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
                 // The search radius covers the floor (`prepare_neighbours`).
                 let h_floor = floor[i].min(h_limit);
                 let reach = 2.0 * h_limit;
@@ -923,8 +1001,12 @@ impl Simulation {
                     *rho_out = sum;
                     *h_out = h;
                     *pressure_out = g / (2.0 * density_per_depth * omega);
-                });
-            });
+                    // Stopped at a narrow list's limit that the wide lists would have let it
+                    // pass: the step must be redone with those.
+                    h >= h_limit && h_limit < wide_limit
+                })
+            })
+            .reduce(|| false, |a, b| a || b);
         let (fluid, ghosts) = self.density.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.smoothing_length.split_at_mut(n);
@@ -933,6 +1015,7 @@ impl Simulation {
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.mass.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        narrow_limit_reached
     }
 
     /// The packed record of every point (ghosts included: a mirror keeps |u|) for the gradient
@@ -1165,7 +1248,9 @@ impl Simulation {
         self.friction_radius_valid = false;
         match pass {
             Pass::Neighbours => self.prepare_neighbours(0.0),
-            Pass::Density => self.compute_density(),
+            Pass::Density => {
+                self.compute_density();
+            }
             Pass::VelocityGradients => self.compute_velocity_gradients(),
             Pass::Forces => self.compute_forces(),
         }
@@ -1206,8 +1291,18 @@ impl ForceInputs<'_> {
             });
     }
 
+    /// The pair loop in three sweeps over a per-thread scratch: gather what the divisions and
+    /// square roots need, take them all in one loop without dependences between pairs (the
+    /// compiler vectorises it, where one pair at a time left the loop waiting on each pair's
+    /// chain of square root and division), then sum the forces. Same operations in the same
+    /// order as one fused loop, so the same bits.
     #[inline(always)]
     fn at<const MUSCL: bool>(&self, i: usize) -> (f64, f64, f64) {
+        FORCE_PAIRS.with_borrow_mut(|scratch| self.at_with::<MUSCL>(i, scratch))
+    }
+
+    #[inline(always)]
+    fn at_with<const MUSCL: bool>(&self, i: usize, scratch: &mut ForcePairs) -> (f64, f64, f64) {
         let (kernel, dpd, g) = (self.kernel, self.dpd, GRAVITY);
         let (points, grad, lists, bed) = (self.points, self.grad, self.lists, self.bed);
         let me = &points[i];
@@ -1216,21 +1311,27 @@ impl ForceInputs<'_> {
         let (xi, yi, ui, vi) = (me.x, me.y, me.ux, me.uy);
         let (ci, rho_i, bi) = (me.signal_speed, me.density, me.bed_z);
         let gi = grad[i];
-        let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
-        let (mut bx, mut by) = (0.0, 0.0);
-        for &j in lists.of(i) {
+        let list = lists.of(i);
+        let count = list.len();
+        scratch.resize(count);
+        let ForcePairs {
+            dx: pair_dx,
+            dy: pair_dy,
+            distance,
+            inv_distance,
+            stabilisation,
+            denominator,
+        } = scratch;
+        let (pair_dx, pair_dy) = (&mut pair_dx[..count], &mut pair_dy[..count]);
+        let (distance, inv_distance) = (&mut distance[..count], &mut inv_distance[..count]);
+        let (stabilisation, denominator) = (&mut stabilisation[..count], &mut denominator[..count]);
+        // Sweep 1: offsets, r², and the stabilisation's numerator (MUSCL) or whole term.
+        for (k, &j) in list.iter().enumerate() {
             let j = j as usize;
             let nb = &points[j];
             let (dx, dy) = (xi - nb.x, yi - nb.y);
             let r2 = dx * dx + dy * dy;
-            let r = r2.sqrt();
             let hj = nb.h;
-            if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
-                continue;
-            }
-            let inv_r = 1.0 / r;
-            let fi = at_i.dw_dr_over_r(r, inv_r);
-            let fj = gradient_factor(nb.inv_h, nb.dw_norm, r, inv_r);
             let (du, dv) = (ui - nb.ux, vi - nb.uy);
             // (Not `f64::max`: its NaN handling cost four instructions more per pair.)
             let signal = if ci > nb.signal_speed {
@@ -1240,7 +1341,7 @@ impl ForceInputs<'_> {
             };
             let mean_density = 0.5 * (rho_i + nb.density);
             let eta = 0.1 * 0.5 * (hi + hj);
-            let pi_ij = if MUSCL {
+            if MUSCL {
                 // δ (1 − φ), φ = (clamp(r_i, 0, 1) + clamp(r_j, 0, 1)) / 2 with
                 // r = (∇u · x_ij) / δ. δ clamp(a / δ, 0, 1) is a clamped between
                 // 0 and δ: the same limiter without a division.
@@ -1260,16 +1361,58 @@ impl ForceInputs<'_> {
                 let gj = grad[j];
                 let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
                 let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
-                -signal * (su * dx + sv * dy) / (mean_density * (r2 + eta * eta).sqrt())
+                stabilisation[k] = -signal * (su * dx + sv * dy);
+                // Kept apart from r² until sweep 2 takes the root.
+                denominator[k] = r2 + eta * eta;
+                inv_distance[k] = mean_density;
             } else {
                 let approach = du * dx + dv * dy;
-                if approach < 0.0 {
+                stabilisation[k] = if approach < 0.0 {
                     let mu = 0.5 * (hi + hj) * approach / (r2 + eta * eta);
                     -ARTIFICIAL_VISCOSITY * signal * mu / mean_density
                 } else {
                     0.0
-                }
-            };
+                };
+            }
+            pair_dx[k] = dx;
+            pair_dy[k] = dy;
+            distance[k] = r2;
+        }
+        // Sweep 2: every square root and division, pair-independent.
+        if MUSCL {
+            for (((r, inv_r), term), den) in distance
+                .iter_mut()
+                .zip(inv_distance.iter_mut())
+                .zip(stabilisation.iter_mut())
+                .zip(denominator.iter())
+            {
+                let mean_density = *inv_r;
+                *r = r.sqrt();
+                *inv_r = 1.0 / *r;
+                *term /= mean_density * den.sqrt();
+            }
+        } else {
+            for (r, inv_r) in distance.iter_mut().zip(inv_distance.iter_mut()) {
+                *r = r.sqrt();
+                *inv_r = 1.0 / *r;
+            }
+        }
+        // Sweep 3: the sums.
+        let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
+        let (mut bx, mut by) = (0.0, 0.0);
+        for (k, &j) in list.iter().enumerate() {
+            let nb = &points[j as usize];
+            let r = distance[k];
+            let hj = nb.h;
+            if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
+                continue;
+            }
+            let (dx, dy) = (pair_dx[k], pair_dy[k]);
+            let inv_r = inv_distance[k];
+            let fi = at_i.dw_dr_over_r(r, inv_r);
+            let fj = gradient_factor(nb.inv_h, nb.dw_norm, r, inv_r);
+            let (du, dv) = (ui - nb.ux, vi - nb.uy);
+            let pi_ij = stabilisation[k];
             let (mj, pj) = (nb.mass, nb.pressure);
             let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
             tx += coef * dx;
@@ -1361,6 +1504,40 @@ fn copy_to_ghosts(fluid: &[f64], ghosts: &mut [f64], source: &[u32]) {
 thread_local! {
     /// Per-thread buffer of (distance, mass) pairs for the density iterations.
     static PAIRS: std::cell::RefCell<Vec<(f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Per-thread per-pair scratch of the force pass.
+    static FORCE_PAIRS: std::cell::RefCell<ForcePairs> = std::cell::RefCell::new(ForcePairs::default());
+}
+
+/// One particle's pairs in the force pass (see `ForceInputs::at`): the buffers only grow.
+#[derive(Debug, Default)]
+struct ForcePairs {
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    /// r², then r.
+    distance: Vec<f64>,
+    /// The mean density (MUSCL), then 1 / r.
+    inv_distance: Vec<f64>,
+    /// The stabilisation term Π_ij (MUSCL: its numerator until sweep 2).
+    stabilisation: Vec<f64>,
+    /// MUSCL: r² + η², under the root in Π_ij's denominator.
+    denominator: Vec<f64>,
+}
+
+impl ForcePairs {
+    fn resize(&mut self, count: usize) {
+        if self.dx.len() < count {
+            for v in [
+                &mut self.dx,
+                &mut self.dy,
+                &mut self.distance,
+                &mut self.inv_distance,
+                &mut self.stabilisation,
+                &mut self.denominator,
+            ] {
+                v.resize(count, 0.0);
+            }
+        }
+    }
 }
 
 /// Manning friction as a point-implicit factor.

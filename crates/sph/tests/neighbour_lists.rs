@@ -1,0 +1,58 @@
+//! The narrow neighbour lists (built for 1.05 times the predicted smoothing length, redone
+//! at the wide 1.2 when a particle outgrows them) give the same bits as wide lists.
+
+mod common;
+use common::*;
+
+fn scenario(file: &str) -> String {
+    let path = format!("{}/../../scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
+    std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+fn run(json: &str, t_end: f64, wide: bool) -> (Vec<floodsph_sph::ParticleState>, u64, u64) {
+    let p = prepared(json);
+    let pool = pool(2);
+    let mut sim = floodsph_sph::Simulation::from_scenario(&p, &pool).unwrap();
+    if wide {
+        sim.always_wide_lists();
+    }
+    sim.advance_to(t_end, &pool).unwrap();
+    (sim.snapshot(), sim.widened_steps(), sim.steps())
+}
+
+fn assert_same_bits(json: &str, t_end: f64) -> u64 {
+    let (narrow, widened, steps) = run(json, t_end, false);
+    let (wide, widened_wide, steps_wide) = run(json, t_end, true);
+    assert_eq!(widened_wide, 0, "always-wide lists never widen");
+    assert_eq!(steps, steps_wide);
+    assert_eq!(narrow.len(), wide.len());
+    for (a, b) in narrow.iter().zip(&wide) {
+        assert_eq!(a.id, b.id);
+        for (u, v) in [
+            (a.x, b.x),
+            (a.y, b.y),
+            (a.vx, b.vx),
+            (a.vy, b.vy),
+            (a.depth, b.depth),
+            (a.smoothing_length, b.smoothing_length),
+        ] {
+            assert_eq!(u.to_bits(), v.to_bits(), "particle {}", a.id);
+        }
+    }
+    println!("{steps} steps, {widened} redone with wide lists");
+    widened
+}
+
+#[test]
+fn narrow_lists_give_the_wide_lists_bits_2d_dam_break_on_a_dry_slope() {
+    // The README's example: two wet/dry fronts over a rough sloping bed, and walls.
+    let widened = assert_same_bits(&scenario("example.json"), 10.0);
+    // The redo must have been exercised, or the test shows nothing of it.
+    assert!(widened > 0, "no step outgrew the narrow lists");
+}
+
+#[test]
+fn narrow_lists_give_the_wide_lists_bits_1d_lake_next_to_a_step() {
+    let widened = assert_same_bits(&scenario("lake_at_rest_step_1d.json"), 10.0);
+    assert!(widened > 0, "no step outgrew the narrow lists");
+}
