@@ -29,7 +29,8 @@ pub struct CellGrid {
     /// Scratch: the cell of each point, then the fill position of each cell.
     cell_ids: Vec<u32>,
     fill: Vec<u32>,
-    /// Coordinates and search radius of `points`, in the same order (filled by [`PointIndex`]):
+    /// Coordinates and query radius of `points`, in the same order (filled by [`PointIndex`]:
+    /// the radius it was built with, or a smaller one from [`PointIndex::set_query_radius`]):
     /// a query streams through them instead of gathering from the particle arrays.
     sorted_x: Vec<f64>,
     sorted_y: Vec<f64>,
@@ -239,12 +240,12 @@ impl CellGrid {
 
 /// Points on a hierarchy of grids: level k holds the points whose search radius is at most
 /// R_k = c·2^k (and more than c·2^(k-1)), on cells of R_k / 2, c being a typical radius. A query
-/// of radius r scans the cells within max(r, R_k) on every level, so the few wide supports of
-/// thin water at fronts never widen every particle's search.
+/// of radius r scans the cells within max(r, the level's largest query radius) on every level,
+/// so the few wide supports of thin water at fronts never widen every particle's search.
 #[derive(Debug, Default, Clone)]
 pub struct PointIndex {
     levels: Vec<CellGrid>,
-    /// R_k of each level.
+    /// R_k of each level (for [`Self::for_each_candidate`]).
     reach: Vec<f64>,
     members: Vec<Vec<u32>>,
 }
@@ -388,7 +389,8 @@ impl NeighbourLists {
     }
 
     /// For each of the first `n` points, every point j (itself included) with
-    /// |x_i - x_j| < max(radius_i, radius_j), in the order the index yields them.
+    /// |x_i - x_j| < max(radius_i, radius_j), in the order the index yields them. `radius`
+    /// must be the index's query radius (the one it was built with, or set since).
     #[inline(never)]
     pub fn build(&mut self, index: &PointIndex, x: &[f64], y: &[f64], radius: &[f64], n: usize) {
         self.blocks

@@ -21,7 +21,8 @@ pub const WATER_DENSITY: f64 = 1000.0;
 
 /// Smoothing lengths may grow to this multiple of their initial value (thin water at fronts).
 pub(crate) const MAX_SMOOTHING_GROWTH: f64 = 25.0;
-/// Neighbour lists cover this multiple of the predicted smoothing length.
+/// The cell grids, the ghosts and the wide neighbour lists cover this multiple of the
+/// predicted smoothing length (the narrow lists: [`NARROW_SEARCH_MARGIN`]).
 pub(crate) const SEARCH_MARGIN: f64 = 1.2;
 /// The lists are first built for this multiple, which nearly every particle's smoothing
 /// length stays within (it departs from the continuity prediction by a second-order amount);
@@ -120,9 +121,10 @@ pub struct Simulation {
     /// The radius the lists and the density's limit on h use: the narrow margin's, or
     /// `search_radius` while the lists are wide (see [`NARROW_SEARCH_MARGIN`]).
     list_radius: Vec<f64>,
-    /// Steps left with wide lists, and the continuity prediction of the density kept for a
-    /// redone density pass.
+    /// Steps left with wide lists.
     pub(crate) wide_search_steps: u32,
+    /// The continuity prediction of the fluid particles' density (the density pass's warm
+    /// start), kept for a redone density pass.
     warm_density: Vec<f64>,
     /// Steps whose density pass was redone with wide lists.
     pub(crate) widened_steps: u64,
@@ -1249,7 +1251,10 @@ impl Simulation {
         match pass {
             Pass::Neighbours => self.prepare_neighbours(0.0),
             Pass::Density => {
-                self.compute_density();
+                if self.compute_density() {
+                    self.widen_lists();
+                    self.compute_density();
+                }
             }
             Pass::VelocityGradients => self.compute_velocity_gradients(),
             Pass::Forces => self.compute_forces(),

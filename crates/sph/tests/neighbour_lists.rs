@@ -1,5 +1,6 @@
 //! The narrow neighbour lists (built for 1.05 times the predicted smoothing length, redone
-//! at the wide 1.2 when a particle outgrows them) give the same bits as wide lists.
+//! at the wide 1.2 when a particle outgrows them) give the same bits as wide lists. (The
+//! set-up's lists are narrow in both runs: the reference switches to wide lists after it.)
 
 mod common;
 use common::*;
@@ -55,4 +56,23 @@ fn narrow_lists_give_the_wide_lists_bits_2d_dam_break_on_a_dry_slope() {
 fn narrow_lists_give_the_wide_lists_bits_1d_lake_next_to_a_step() {
     let widened = assert_same_bits(&scenario("lake_at_rest_step_1d.json"), 10.0);
     assert!(widened > 0, "no step outgrew the narrow lists");
+}
+
+/// Open boundaries in 2D: an inflow onto a dry sloping bed, a level edge and a free edge, and
+/// the artificial-viscosity stabilisation (its lists are not pruned by the gradient pass).
+#[test]
+fn narrow_lists_give_the_wide_lists_bits_with_open_boundaries() {
+    for stabilization in ["lax_friedrichs_muscl", "artificial_viscosity"] {
+        let json = format!(
+            r#"{{"version":1,"dimensions":2,"duration_s":20,
+            "terrain":{{"plane":{{"extent":[0,0,40,10],"z0":1.0,"slope_x":-0.01,"slope_y":0}}}},
+            "manning":0.03,
+            "initial_water":[{{"box":[30,0,40,10],"level":0.9}}],
+            "boundaries":[{{"type":"inflow","segment":[[0,3],[0,7]],"discharge":[[0,0],[2,3.0]]}},
+                {{"type":"level","segment":[[40,0],[40,5]],"level":[[0,0.9],[20,1.0]]}},
+                {{"type":"free","segment":[[40,5],[40,10]]}}],
+            "numerics":{{"particle_spacing_m":0.4,"stabilization":"{stabilization}"}}}}"#
+        );
+        assert_same_bits(&json, 20.0);
+    }
 }
