@@ -463,13 +463,18 @@ impl Simulation {
     fn evaluate(&mut self, dt: f64) {
         self.friction_radius_valid = false;
         self.prepare_neighbours(dt);
+        self.compute_density_widening();
+        self.compute_velocity_gradients();
+        self.compute_forces();
+        self.update_smoothing_floor();
+    }
+
+    /// The density pass, redone on wide lists if a particle outgrew the narrow ones.
+    fn compute_density_widening(&mut self) {
         if self.compute_density() {
             self.widen_lists();
             self.compute_density();
         }
-        self.compute_velocity_gradients();
-        self.compute_forces();
-        self.update_smoothing_floor();
     }
 
     /// Rebuild the lists at the wide margin and restore the density's warm start, after a
@@ -1250,12 +1255,7 @@ impl Simulation {
         self.friction_radius_valid = false;
         match pass {
             Pass::Neighbours => self.prepare_neighbours(0.0),
-            Pass::Density => {
-                if self.compute_density() {
-                    self.widen_lists();
-                    self.compute_density();
-                }
-            }
+            Pass::Density => self.compute_density_widening(),
             Pass::VelocityGradients => self.compute_velocity_gradients(),
             Pass::Forces => self.compute_forces(),
         }
