@@ -329,16 +329,25 @@ impl Simulation {
         self.mass[..self.n].iter().sum::<f64>() / WATER_DENSITY + self.open.held_m3()
     }
 
-    /// The largest stable step: CFL · min h / (c + |v|).
+    /// The largest stable step: CFL · min h / (c + |v|), and with the artificial viscosity
+    /// CFL · min h / (c + |v| + 0.6 α c) (Monaghan's bound). The viscosity relaxes the relative
+    /// velocity of near neighbours at a rate of about 3.75 α c / h (it weighs a pair by h / r,
+    /// which the Lax–Friedrichs term does not), so at α = 2 an explicit step must stay below
+    /// about 0.27 h / c: at CFL 0.4 without the viscous term the particle at the head of a wet
+    /// dam break's bore ran away within 0.15 s and the step collapsed.
     pub fn stable_dt(&self) -> f64 {
         let g = GRAVITY;
         let dpd = self.params.density_per_depth;
+        let viscous = match self.params.stabilization {
+            Stabilization::ArtificialViscosity => 0.6 * ARTIFICIAL_VISCOSITY,
+            Stabilization::LaxFriedrichsMuscl => 0.0,
+        };
         let min = (0..self.n)
             .into_par_iter()
             .map(|i| {
                 let c = (g * self.density[i] / dpd).sqrt();
                 let speed = norm(self.vx[i], self.vy[i]);
-                self.smoothing_length[i] / (c + speed)
+                self.smoothing_length[i] / (c * (1.0 + viscous) + speed)
             })
             .reduce(|| f64::INFINITY, f64::min);
         self.params.cfl * min

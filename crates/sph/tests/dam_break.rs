@@ -94,9 +94,10 @@ fn stoker_wet_bed_1d_ratio_0_5() {
     );
 }
 
-/// The artificial-viscosity alternative on the same wet dam break.
+/// The artificial-viscosity alternative on the same wet dam break. (Reached 1.95e-3. Before the
+/// time step took the viscosity's own bound the bore's head ran away at 0.15 s and the step
+/// collapsed: see `Simulation::stable_dt`.)
 #[test]
-#[ignore = "the artificial-viscosity path ran for over 10 minutes on this 10 s case (its time step collapses, not yet diagnosed)"]
 fn stoker_wet_bed_1d_artificial_viscosity() {
     let (h_l, h_r, dx, length, t) = (1.0, 0.5, 0.1, 200.0, 10.0);
     let sim = simulate(
