@@ -205,7 +205,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         );
         let t0 = Instant::now();
         let result = prepared.and_then(|p| {
-            floodsph_sph::run(&p, &pool, &mut floodsph_sph::NoObserver)
+            floodsph_sph::run(&p, &pool, &mut ProgressLines::every(PROGRESS_EVERY_S))
                 .map(|o| {
                     (
                         p,
@@ -892,4 +892,38 @@ fn chart(
         .map_err(|e| err(&e))?;
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+/// Wall seconds between two progress lines of a case that runs long.
+const PROGRESS_EVERY_S: f64 = 300.0;
+
+/// A line on stderr every so many seconds of wall time while a case runs (simulated time,
+/// particles, ETA): a report's long cases run for hours in the background, and without it
+/// their log says nothing until they end.
+struct ProgressLines {
+    every_s: f64,
+    next_s: f64,
+}
+
+impl ProgressLines {
+    fn every(every_s: f64) -> Self {
+        ProgressLines {
+            every_s,
+            next_s: every_s,
+        }
+    }
+}
+
+impl floodsph_sph::Observer for ProgressLines {
+    fn on_progress(&mut self, p: &floodsph_sph::Progress) -> std::ops::ControlFlow<()> {
+        if p.wall_s >= self.next_s {
+            self.next_s = p.wall_s + self.every_s;
+            let eta = p.eta_s().map_or("?".to_string(), |s| format!("{s:.0} s"));
+            eprintln!(
+                "  t = {:.0} of {:.0} s simulated, {} steps, {} particles, {:.0} s wall, ETA {eta} (to the full duration)",
+                p.simulated_s, p.duration_s, p.steps, p.particles, p.wall_s
+            );
+        }
+        std::ops::ControlFlow::Continue(())
+    }
 }
