@@ -684,19 +684,35 @@ impl Simulation {
     #[inline(never)]
     fn permute(&mut self, order: &[u32]) {
         let n = self.n;
-        let mut scratch = std::mem::take(&mut self.scratch_f64);
-        let mut scratch_id = std::mem::take(&mut self.scratch_u32);
-        let (arrays, id) = self.carried_arrays();
-        for v in arrays {
-            scratch.clear();
-            scratch.par_extend(order.par_iter().map(|&k| v[k as usize]));
-            std::mem::swap(v, &mut scratch);
+        // Where no particle changed places (in 1D, nearly every step) the gathers would copy
+        // every array onto itself.
+        let unchanged = order
+            .par_iter()
+            .with_min_len(4096)
+            .enumerate()
+            .all(|(k, &o)| o as usize == k);
+        if !unchanged {
+            let mut scratch = std::mem::take(&mut self.scratch_f64);
+            let mut scratch_id = std::mem::take(&mut self.scratch_u32);
+            let (arrays, id) = self.carried_arrays();
+            for v in arrays {
+                scratch.clear();
+                scratch.par_extend(order.par_iter().map(|&k| v[k as usize]));
+                std::mem::swap(v, &mut scratch);
+            }
+            scratch_id.clear();
+            scratch_id.par_extend(order.par_iter().map(|&k| id[k as usize]));
+            std::mem::swap(id, &mut scratch_id);
+            self.scratch_f64 = scratch;
+            self.scratch_u32 = scratch_id;
+        } else {
+            // What the gathers would have left: n of each.
+            let (arrays, id) = self.carried_arrays();
+            for v in arrays {
+                v.truncate(n);
+            }
+            id.truncate(n);
         }
-        scratch_id.clear();
-        scratch_id.par_extend(order.par_iter().map(|&k| id[k as usize]));
-        std::mem::swap(id, &mut scratch_id);
-        self.scratch_f64 = scratch;
-        self.scratch_u32 = scratch_id;
         self.pressure.resize(n, 0.0);
         self.velocity_gradient.resize(n, [0.0; 4]);
         let bed = &self.bed;
