@@ -1186,6 +1186,9 @@ impl Simulation {
     /// Then t + G = ρ* Σ_j V_j (d_j + b_j − b_i)(…) vanishes identically for a level surface up
     /// to the particles' zeroth-moment error, whatever the bed's shape, steps included: a lake at
     /// rest stays at rest. A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
+    /// At a wet/dry edge that error is the kernel's missing part, and G is completed there with
+    /// the dry ground's elevation (see `ForceInputs::at_with`): the shoreline of a lake at rest
+    /// is no longer pushed up its bank.
     /// ∇b in the bracket is G/g for the same reason; K is the bed interpolant's Hessian.
     #[inline(never)]
     fn compute_forces(&mut self) {
@@ -1198,6 +1201,7 @@ impl Simulation {
             grad: &self.velocity_gradient[..total],
             lists: &self.lists,
             bed: &self.bed_under,
+            surface: &self.bed,
         };
         let out = (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]);
         // One pair loop per stabilisation, so the choice is not re-read for every pair.
@@ -1308,6 +1312,7 @@ struct ForceInputs<'a> {
     grad: &'a [[f64; 4]],
     lists: &'a NeighbourLists,
     bed: &'a [BedSample],
+    surface: &'a crate::bed::BedSurface,
 }
 
 impl ForceInputs<'_> {
@@ -1430,6 +1435,7 @@ impl ForceInputs<'_> {
         // Sweep 3: the sums.
         let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
         let (mut bx, mut by) = (0.0, 0.0);
+        let (mut mx, mut my) = (0.0, 0.0);
         for (k, &j) in list.iter().enumerate() {
             let nb = &points[j as usize];
             let r = distance[k];
@@ -1450,10 +1456,50 @@ impl ForceInputs<'_> {
             let bed_coef = dpd * nb.volume * (nb.bed_z - bi) * (pi * fi + pj * fj);
             bx += bed_coef * dx;
             by += bed_coef * dy;
+            // M = Σ V_j (P_i ∇W(h_i) + P_j ∇W(h_j)): zero for a full kernel, pointing inward
+            // where it is cut off.
+            let moment = nb.volume * (pi * fi + pj * fj);
+            mx += moment * dx;
+            my += moment * dy;
             dr += mj * (du * dx + dv * dy) * fi;
         }
 
         let b = &bed[i];
+        // Where the kernel is cut off by dry ground, G misses the bed under the missing part
+        // (it counts it as level with b_i), and t + G keeps ρ* d_i M: the water at a
+        // shoreline is pushed up the bank, as if the ground beyond were at its own bed.
+        // The missing part is completed with the ground it stands for: −ρ* (b_m − b_i) M,
+        // b_m the bed at the centroid of the missing part (3/4 h outward along −M, from a
+        // half-plane cut of the cubic spline: 0.75 h in 1D, 0.73 h in 2D), but no higher than
+        // the water's surface (ground above the surface pushes no more than a level one).
+        // On a flat bed b_m = b_i and nothing changes: a front onto a dry plain is pushed as
+        // before; at rest against a rising shore the push cancels.
+        let m_norm = (mx * mx + my * my).sqrt();
+        // An edge: no neighbour more than h beyond along −M (a full kernel has them out to 2h
+        // on every side, ghosts and buffers included). Inside the water M is the lattice's
+        // small error, not a missing part, and nothing is added there.
+        let at_edge = m_norm > 0.0 && {
+            let (ox, oy) = (-mx / m_norm, -my / m_norm);
+            // Over the pairs that interact (the lists hold a margin more, wider or narrower).
+            // x_j − x_i = −(dx, dy).
+            let beyond = list
+                .iter()
+                .enumerate()
+                .filter(|&(k, &j)| {
+                    let reach = 2.0 * hi.max(points[j as usize].h);
+                    distance[k] < reach
+                })
+                .map(|(k, _)| -(pair_dx[k] * ox + pair_dy[k] * oy))
+                .fold(f64::NEG_INFINITY, f64::max);
+            beyond < hi
+        };
+        if at_edge {
+            let c = 0.75 * hi / m_norm;
+            let beyond = self.surface.z(xi - c * mx, yi - c * my);
+            let rise = (beyond - bi).min(rho_i / dpd);
+            bx -= dpd * rise * mx;
+            by -= dpd * rise * my;
+        }
         let (u, v) = (ui, vi);
         let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
         let (sx, sy) = (bx / g, by / g);

@@ -597,9 +597,9 @@ fn lake_watch(json: &str, t_end: f64, level: f64, wet_depth_m: f64) -> (f64, f64
 /// lake_at_rest.rs's `lake_at_rest_next_to_a_step_1d`, ignored: 1.13 m/s at 5 mm spacing.)
 /// Bound as the other lakes: max |v| ≤ 1e-3 m/s.
 #[test]
-#[ignore = "reached: max |v| 1.89 m/s within 5 s at 5 mm spacing (bound 1e-3 m/s): the edge of the water \
-            spreads against the bank, and on a near-vertical bank the bed's restoring force \
-            g grad b / (1 + |grad b|^2) vanishes, so the water runs up onto the dry top"]
+#[ignore = "reached: max |v| 0.61 m/s within 5 s at 5 mm spacing (bound 1e-3 m/s; 1.89 m/s before the bed \
+            term was completed at wet/dry edges): on a near-vertical bank the bed's restoring force \
+            g grad b / (1 + |grad b|^2) vanishes, so the water still runs up onto the dry top"]
 fn lake_at_rest_against_a_dry_step_bank() {
     let json = format!(
         r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
@@ -674,11 +674,12 @@ fn bowl_json(
 /// below 1 % of the wave speed √(g h0) at the centre (the shoreline particles feel the kernel's
 /// truncation first), and the surface of the water deeper than 1 cm stays level to 1 cm.
 /// (Not a 2D matter: the 1D canal of the Thacker test below at rest, a = 20 m, h0 = 0.5 m,
-/// 10 cm spacing, reaches 0.072 m/s within 200 s, 3 % of √(g h0).)
+/// 10 cm spacing, reached 0.072 m/s within 5 s, 3 % of √(g h0); with the bed term completed at
+/// wet/dry edges 0.0145 m/s over 50 s, 0.65 %, its energy never above the initial.)
 #[test]
-#[ignore = "reached: max |v| 0.195 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), 0.0198 m/s), \
-            surface off by 1.8 cm; the energy rises 6.8 times the peak kinetic energy (the shoreline \
-            gains energy)"]
+#[ignore = "reached: max |v| 6.2e-2 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), 0.0198 m/s), \
+            surface off by 4.7 mm; the energy rises 1.8 times the peak kinetic energy; before the bed term \
+            was completed at wet/dry edges 0.195 m/s, 1.8 cm and 6.8 times"]
 fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
     let (a, h0) = (4.0, 0.4);
     let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None);
@@ -797,10 +798,10 @@ fn thacker_sloshing_against_the_exact_solution() {
 }
 
 /// The shorelines (the outermost particles) of the flatter canal within 2 spacings of the
-/// exact ones over five periods.
+/// exact ones over five periods. Reached 0.8 spacings (0.081 m). Before the bed term was
+/// completed at wet/dry edges (the water's edge pushed up its bank by the kernel's missing
+/// part) 6.8 spacings.
 #[test]
-#[ignore = "reached: 6.8 spacings (0.68 m) at 10 cm spacing; on the 5 % beach at the shore that is \
-            3.4 cm of level, where the outermost particles are thinnest"]
 fn thacker_sloshing_shorelines() {
     let (_, _, shore_err) = thacker_sloshing(20.0, 0.5, 0.5, 0.1);
     assert!(shore_err <= 2.0, "shoreline off by {shore_err} spacings");
@@ -811,11 +812,10 @@ fn thacker_sloshing_shorelines() {
 /// inertia, ⟨b'²⟩ = 4.2e-4, shifts the phase by 0.6 % of B over these three periods): the same
 /// exact solution as in 1D (u = B sin ωt, v = 0, a planar surface), frictionless and closed,
 /// three periods. Bounds: the energy not rising; at the centre u within 5 % of B and |v|
-/// below 5 % of B.
+/// below 5 % of B. Reached: the energy rises 4.4e-3 of the peak kinetic energy, u is off by
+/// 4.99 % of B (at the bound: a finer spacing is the remedy if a change moves it), v stays 0.
+/// Before the bed term was completed at wet/dry edges: 1.12e-2 and 6.8 % (ignored).
 #[test]
-#[ignore = "reached: the energy rises 1.12e-2 of the peak kinetic energy (bound 1e-2), the centre's u is \
-            off by 6.8 % of B (bound 5 %; v stays 0 there), particles at the shoreline reach 0.405 m/s \
-            (2 B); 50 s wall on 2 threads"]
 fn thacker_sloshing_in_a_paraboloid_2d() {
     let (a, h0, b_amp, dx) = (8.0, 0.2, 0.2, 0.2);
     let omega = (2.0 * G * h0).sqrt() / a;
