@@ -1477,26 +1477,32 @@ impl ForceInputs<'_> {
         let m_norm = (mx * mx + my * my).sqrt();
         // An edge: no neighbour more than h beyond along −M (a full kernel has them out to 2h
         // on every side, ghosts and buffers included). Inside the water M is the lattice's
-        // small error, not a missing part, and nothing is added there.
-        let at_edge = m_norm > 0.0 && {
-            let (ox, oy) = (-mx / m_norm, -my / m_norm);
-            // Over the pairs that interact (the lists hold a margin more, wider or narrower).
-            // x_j − x_i = −(dx, dy).
-            let beyond = list
-                .iter()
-                .enumerate()
-                .filter(|&(k, &j)| {
-                    let reach = 2.0 * hi.max(points[j as usize].h);
-                    distance[k] < reach
-                })
-                .map(|(k, _)| -(pair_dx[k] * ox + pair_dy[k] * oy))
-                .fold(f64::NEG_INFINITY, f64::max);
-            beyond < hi
-        };
-        if at_edge {
+        // small error, not a missing part, and nothing is added there. The rise first: on
+        // level ground there is nothing to add, and the pairs need not be looked at again.
+        let (mut rise, mut at_edge) = (0.0, false);
+        if m_norm > 0.0 {
             let c = 0.75 * hi / m_norm;
             let beyond = self.surface.z(xi - c * mx, yi - c * my);
-            let rise = (beyond - bi).min(rho_i / dpd);
+            rise = (beyond - bi).min(rho_i / dpd);
+        }
+        if rise != 0.0 {
+            at_edge = {
+                let (ox, oy) = (-mx / m_norm, -my / m_norm);
+                // Over the pairs that interact (the lists hold a margin more, wider or narrower).
+                // x_j − x_i = −(dx, dy).
+                let beyond = list
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, &j)| {
+                        let reach = 2.0 * hi.max(points[j as usize].h);
+                        distance[k] < reach
+                    })
+                    .map(|(k, _)| -(pair_dx[k] * ox + pair_dy[k] * oy))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                beyond < hi
+            };
+        }
+        if at_edge {
             bx -= dpd * rise * mx;
             by -= dpd * rise * my;
         }
