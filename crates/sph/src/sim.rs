@@ -1465,43 +1465,34 @@ impl ForceInputs<'_> {
         }
 
         let b = &bed[i];
-        // Where the kernel is cut off by dry ground, G misses the bed under the missing part
-        // (it counts it as level with b_i), and t + G keeps ρ* d_i M: the water at a
-        // shoreline is pushed up the bank, as if the ground beyond were at its own bed.
-        // The missing part is completed with the ground it stands for: −ρ* (b_m − b_i) M,
-        // b_m the bed at the centroid of the missing part (3/4 h outward along −M, from a
-        // half-plane cut of the cubic spline: 0.75 h in 1D, 0.73 h in 2D), but no higher than
-        // the water's surface (ground above the surface pushes no more than a level one).
-        // On a flat bed b_m = b_i and nothing changes: a front onto a dry plain is pushed as
-        // before; at rest against a rising shore the push cancels.
+        // Where dry ground cuts the kernel off, G counts the missing part as level with b_i,
+        // and t + G keeps ρ* d_i M: the water at a shoreline is pushed up its bank. At an
+        // edge particle (no interacting neighbour more than h beyond along −M; a full kernel
+        // has them out to 2h on every side, ghosts and buffers included) the missing part is
+        // completed with the ground it stands for, −ρ* (b_m − b_i) M: b_m the bed at the
+        // missing part's centroid (3/4 h outward along −M, from a half-plane cut of the cubic
+        // spline: 0.75 h in 1D, 0.73 h in 2D), no higher than the water's surface. On level
+        // ground the rise is zero and the pairs need not be looked at again; inside the water
+        // M is the lattice's small error, not a missing part, and nothing is added.
         let m_norm = (mx * mx + my * my).sqrt();
-        // An edge: no neighbour more than h beyond along −M (a full kernel has them out to 2h
-        // on every side, ghosts and buffers included). Inside the water M is the lattice's
-        // small error, not a missing part, and nothing is added there. The rise first: on
-        // level ground there is nothing to add, and the pairs need not be looked at again.
-        let (mut rise, mut at_edge) = (0.0, false);
-        if m_norm > 0.0 {
+        let rise = if m_norm > 0.0 {
             let c = 0.75 * hi / m_norm;
-            let beyond = self.surface.z(xi - c * mx, yi - c * my);
-            rise = (beyond - bi).min(rho_i / dpd);
-        }
-        if rise != 0.0 {
-            at_edge = {
-                let (ox, oy) = (-mx / m_norm, -my / m_norm);
-                // Over the pairs that interact (the lists hold a margin more, wider or narrower).
-                // x_j − x_i = −(dx, dy).
-                let beyond = list
-                    .iter()
-                    .enumerate()
-                    .filter(|&(k, &j)| {
-                        let reach = 2.0 * hi.max(points[j as usize].h);
-                        distance[k] < reach
-                    })
-                    .map(|(k, _)| -(pair_dx[k] * ox + pair_dy[k] * oy))
-                    .fold(f64::NEG_INFINITY, f64::max);
-                beyond < hi
-            };
-        }
+            (self.surface.z(xi - c * mx, yi - c * my) - bi).min(rho_i / dpd)
+        } else {
+            0.0
+        };
+        let at_edge = rise != 0.0 && {
+            let (ox, oy) = (-mx / m_norm, -my / m_norm);
+            // Over the pairs that interact (the lists hold a margin more, wider or narrower);
+            // x_j − x_i = −(dx, dy).
+            let farthest = list
+                .iter()
+                .enumerate()
+                .filter(|&(k, &j)| distance[k] < 2.0 * hi.max(points[j as usize].h))
+                .map(|(k, _)| -(pair_dx[k] * ox + pair_dy[k] * oy))
+                .fold(f64::NEG_INFINITY, f64::max);
+            farthest < hi
+        };
         if at_edge {
             bx -= dpd * rise * mx;
             by -= dpd * rise * my;
