@@ -448,11 +448,26 @@ impl PlanWalls {
             |v: f64| (((v - self.origin[0]) / self.bin_size).max(0.0) as usize).min(self.nx - 1);
         let by =
             |v: f64| (((v - self.origin[1]) / self.bin_size).max(0.0) as usize).min(self.ny - 1);
+        let (i0, i1) = (bx(xa.min(xb)), bx(xa.max(xb)));
+        let (j0, j1) = (by(ya.min(yb)), by(ya.max(yb)));
+        // A box over more bins than there are segments (a reach grown with thin water, in a
+        // domain of few long walls): each segment once, its bounding box against the query's.
+        if (i1 - i0 + 1) * (j1 - j0 + 1) > self.segments.len() {
+            let (x_lo, x_hi, y_lo, y_hi) = (xa.min(xb), xa.max(xb), ya.min(yb), ya.max(yb));
+            for (k, seg) in self.segments.iter().enumerate() {
+                let (sx0, sx1) = (seg.a[0].min(seg.b[0]), seg.a[0].max(seg.b[0]));
+                let (sy0, sy1) = (seg.a[1].min(seg.b[1]), seg.a[1].max(seg.b[1]));
+                if sx0 <= x_hi && sx1 >= x_lo && sy0 <= y_hi && sy1 >= y_lo {
+                    f(k);
+                }
+            }
+            return;
+        }
         // Segments may sit in several bins: report each once (lists are short).
         let mut seen = [u32::MAX; 32];
         let mut n_seen = 0;
-        for j in by(ya.min(yb))..=by(ya.max(yb)) {
-            for i in bx(xa.min(xb))..=bx(xa.max(xb)) {
+        for j in j0..=j1 {
+            for i in i0..=i1 {
                 let b = j * self.nx + i;
                 for &k in
                     &self.bin_segments[self.bin_start[b] as usize..self.bin_start[b + 1] as usize]
@@ -508,6 +523,8 @@ impl PlanWalls {
                 }
             }
         });
+        // In segment order, whichever way the segments were found.
+        walls[..n_walls].sort_unstable();
         let mut n = 0;
         for &k in &walls[..n_walls] {
             let s = &self.segments[k];
@@ -945,6 +962,63 @@ mod tests {
                 assert_eq!(n, near + corners, "({x}, {y}) radius {radius}");
             }
         }
+    }
+
+    #[test]
+    fn segment_lookup_reports_every_segment_near_a_box_once() {
+        // A 20 x 12 grid with scattered NODATA cells (many short walls); boxes from a fraction
+        // of a bin to wider than the domain, so both the binned lookup and the direct scan of
+        // the segments answer.
+        let (ncols, nrows) = (20usize, 12usize);
+        let values = (0..ncols * nrows)
+            .map(|k| if (k * 7) % 11 == 3 { f64::NAN } else { 1.0 })
+            .collect();
+        let g = Grid {
+            x0: 0.0,
+            y0: 0.0,
+            cell_size: 1.0,
+            ncols,
+            nrows,
+            values,
+        };
+        let w = Walls::of(&Domain::Cells(g), 1.0, &[]);
+        let Walls::Plan(p) = &w else { unreachable!() };
+        assert!(p.segments.len() > 40, "{}", p.segments.len());
+        let (mut binned, mut direct) = (0, 0);
+        for k in 0..300 {
+            let (x, y) = (0.07 * k as f64, 0.041 * k as f64);
+            for half in [0.2, 1.0, 3.0, 8.0, 30.0] {
+                let (xa, ya, xb, yb) = (x - half, y - half, x + half, y + half);
+                let mut seen = vec![0u32; p.segments.len()];
+                p.for_each_segment_near(xa, ya, xb, yb, |s| seen[s] += 1);
+                let reported: usize = seen.iter().map(|&c| c as usize).sum();
+                let mut near = 0;
+                for (s, seg) in p.segments.iter().enumerate() {
+                    let hits = seg.a[0].min(seg.b[0]) <= xb
+                        && seg.a[0].max(seg.b[0]) >= xa
+                        && seg.a[1].min(seg.b[1]) <= yb
+                        && seg.a[1].max(seg.b[1]) >= ya;
+                    if hits {
+                        near += 1;
+                        assert!(
+                            seen[s] >= 1,
+                            "segment {s} missed, box half {half} at ({x}, {y})"
+                        );
+                    }
+                }
+                // The direct scan reports exactly the segments near the box; the bins may
+                // add others (and repeat some past their 32-entry memory: callers tolerate it).
+                if reported == near && seen.iter().all(|&c| c <= 1) {
+                    direct += 1;
+                } else {
+                    binned += 1;
+                }
+            }
+        }
+        assert!(
+            binned > 100 && direct > 100,
+            "{binned} binned, {direct} direct"
+        );
     }
 
     #[test]
