@@ -206,12 +206,7 @@ impl Observer for ProgressBar {
     fn on_progress(&mut self, p: &Progress) -> ControlFlow<()> {
         if let Some(bar) = &self.bar {
             bar.set_position((p.simulated_s * 1000.0).round() as u64);
-            let rate = p.steps as f64 / p.wall_s.max(1e-9);
-            let eta = p.eta_s().map_or("?".to_string(), |s| format!("{s:.0} s"));
-            bar.set_message(format!(
-                "t = {:.1}/{:.1} s, {:.0} steps/s, {} particles, ETA {eta}",
-                p.simulated_s, p.duration_s, rate, p.particles
-            ));
+            bar.set_message(p.to_string());
         }
         ControlFlow::Continue(())
     }

@@ -918,11 +918,7 @@ impl floodsph_sph::Observer for ProgressLines {
     fn on_progress(&mut self, p: &floodsph_sph::Progress) -> std::ops::ControlFlow<()> {
         if p.wall_s >= self.next_s {
             self.next_s = p.wall_s + self.every_s;
-            let eta = p.eta_s().map_or("?".to_string(), |s| format!("{s:.0} s"));
-            eprintln!(
-                "  t = {:.0} of {:.0} s simulated, {} steps, {} particles, {:.0} s wall, ETA {eta} (to the full duration)",
-                p.simulated_s, p.duration_s, p.steps, p.particles, p.wall_s
-            );
+            eprintln!("  {p}");
         }
         std::ops::ControlFlow::Continue(())
     }

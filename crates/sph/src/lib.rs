@@ -43,6 +43,21 @@ impl Progress {
     }
 }
 
+/// One line for a person watching: the CLI's progress bar and the report's progress lines.
+impl std::fmt::Display for Progress {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "t = {:.0} of {:.0} s simulated, {} steps, {} particles, {:.0} s wall, ETA ",
+            self.simulated_s, self.duration_s, self.steps, self.particles, self.wall_s
+        )?;
+        match self.eta_s() {
+            Some(eta) => write!(f, "{eta:.0} s (to the full duration)"),
+            None => write!(f, "?"),
+        }
+    }
+}
+
 /// Receives results while a run goes. Called on the thread that called [`run`].
 pub trait Observer {
     /// At every output time (t = 0, interval, ..., duration): one sample per gauge, in the
@@ -459,4 +474,29 @@ pub struct ParticleState {
     pub depth: f64,
     pub mass: f64,
     pub smoothing_length: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Progress;
+
+    #[test]
+    fn progress_line_names_time_steps_particles_and_eta() {
+        let p = Progress {
+            simulated_s: 250.0,
+            duration_s: 1000.0,
+            steps: 1200,
+            particles: 5000,
+            wall_s: 30.0,
+        };
+        assert_eq!(
+            p.to_string(),
+            "t = 250 of 1000 s simulated, 1200 steps, 5000 particles, 30 s wall, ETA 90 s (to the full duration)"
+        );
+        let start = Progress {
+            simulated_s: 0.0,
+            ..p
+        };
+        assert!(start.to_string().ends_with("ETA ?"), "{start}");
+    }
 }

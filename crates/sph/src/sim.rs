@@ -684,6 +684,12 @@ impl Simulation {
     #[inline(never)]
     fn permute(&mut self, order: &[u32]) {
         let n = self.n;
+        // The gathers leave n of each array; so does this where they are skipped.
+        let (arrays, id) = self.carried_arrays();
+        for v in arrays {
+            v.truncate(n);
+        }
+        id.truncate(n);
         // Where no particle changed places (in 1D, nearly every step) the gathers would copy
         // every array onto itself.
         let unchanged = order
@@ -705,13 +711,6 @@ impl Simulation {
             std::mem::swap(id, &mut scratch_id);
             self.scratch_f64 = scratch;
             self.scratch_u32 = scratch_id;
-        } else {
-            // What the gathers would have left: n of each.
-            let (arrays, id) = self.carried_arrays();
-            for v in arrays {
-                v.truncate(n);
-            }
-            id.truncate(n);
         }
         self.pressure.resize(n, 0.0);
         self.velocity_gradient.resize(n, [0.0; 4]);
