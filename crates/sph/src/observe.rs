@@ -255,8 +255,10 @@ pub(crate) struct ExtentGrids {
     one_d: bool,
     /// Storage rows (north first) per band.
     band_rows: usize,
-    /// Per cell, this step's Σ m W, Σ V W, Σ V W vx, Σ V W vy; zero between updates.
-    sums: Vec<[f64; 4]>,
+    /// This step's Σ m W, Σ V W, Σ V W vx and Σ V W vy of each cell, band by band: a band's
+    /// cells four times over, one sum after the other (so that the loop over a row's cells
+    /// streams through four arrays, and vectorizes); zero between updates.
+    sums: Vec<f64>,
     /// The points whose support reaches each band (CSR).
     band_start: Vec<u32>,
     band_points: Vec<u32>,
@@ -320,7 +322,7 @@ impl ExtentGrids {
         let band_rows = ((2.0 * support / max_depth.cell_size).ceil() as usize)
             .clamp(1, max_depth.nrows.max(1));
         ExtentGrids {
-            sums: vec![[0.0; 4]; max_depth.values.len()],
+            sums: vec![0.0; 4 * max_depth.values.len()],
             arrival_time: never.clone(),
             max_velocity: never,
             max_depth,
@@ -387,20 +389,25 @@ impl ExtentGrids {
         }
         self.point_bands = point_bands;
 
-        let kernel = sim.kernel();
+        // W(q, 1) = σ f(q), f = (2 - q)+^3 / 4 - (1 - q)+^3: the cubic spline without a branch.
+        let sigma = sim.kernel().w(0.0, 1.0);
         let (t, wet_depth) = (sim.t, self.wet_depth_m);
         let dpd = sim.params.density_per_depth;
         let chunk = band_rows * ncols;
         let (start_ref, listed_ref) = (&start, &listed);
         self.sums
-            .par_chunks_mut(chunk)
+            .par_chunks_mut(4 * chunk)
             .zip(self.max_depth.values.par_chunks_mut(chunk))
             .zip(self.arrival_time.values.par_chunks_mut(chunk))
             .zip(self.max_velocity.values.par_chunks_mut(chunk))
             .enumerate()
             .for_each(|(b, (((sums, max_depth), arrival), max_speed))| {
                 let first_row = b * band_rows;
-                let band_end = first_row + sums.len() / ncols;
+                let cells = sums.len() / 4;
+                let band_end = first_row + cells / ncols;
+                let (sum_mass, rest) = sums.split_at_mut(cells);
+                let (sum_volume, rest) = rest.split_at_mut(cells);
+                let (sum_vol_vx, sum_vol_vy) = rest.split_at_mut(cells);
                 let (mut k_lo, mut k_hi, mut c_lo, mut c_hi) = (usize::MAX, 0, usize::MAX, 0);
                 for &j in &listed_ref[start_ref[b] as usize..start_ref[b + 1] as usize] {
                     let j = j as usize;
@@ -424,6 +431,7 @@ impl ExtentGrids {
                     // W(r, h) = W(r / h, 1) / h^D: no division per cell.
                     let inv_h = 1.0 / h;
                     let inv_hd = if one_d { inv_h } else { inv_h * inv_h };
+                    let (mass_w, volume_w) = (mass * sigma * inv_hd, volume * sigma * inv_hd);
                     for k in r0..=r1 {
                         let dy = if one_d {
                             0.0
@@ -439,18 +447,28 @@ impl ExtentGrids {
                         if a > b {
                             continue;
                         }
-                        let line = &mut sums[(k - first_row) * ncols..][..ncols];
-                        for (c, cell) in line.iter_mut().enumerate().take(b + 1).skip(a) {
-                            let dx = gx0 + (c as f64 + 0.5) * cs - x;
-                            let r = crate::sim::norm(dx, dy);
-                            if r < r_max {
-                                let w = kernel.w(r * inv_h, 1.0) * inv_hd;
-                                let vw = volume * w;
-                                cell[0] += mass * w;
-                                cell[1] += vw;
-                                cell[2] += vw * vx;
-                                cell[3] += vw * vy;
-                            }
+                        let (first, len) = ((k - first_row) * ncols + a, b + 1 - a);
+                        let m = &mut sum_mass[first..first + len];
+                        let v = &mut sum_volume[first..first + len];
+                        let mx = &mut sum_vol_vx[first..first + len];
+                        let my = &mut sum_vol_vy[first..first + len];
+                        let x_first = gx0 + (a as f64 + 0.5) * cs - x;
+                        let dy2 = dy * dy;
+                        // Indexed, over slices of one length, with an i32 column (a usize
+                        // converts to f64 in several instructions): the loop vectorizes.
+                        for c in 0..len {
+                            let dx = x_first + (c as i32) as f64 * cs;
+                            let q = (dx * dx + dy2).sqrt() * inv_h;
+                            // Zero beyond the support (q >= 2): the chord's end cells may be.
+                            let (t2, t1) = (2.0 - q, 1.0 - q);
+                            let t2 = if t2 > 0.0 { t2 } else { 0.0 };
+                            let t1 = if t1 > 0.0 { t1 } else { 0.0 };
+                            let f = 0.25 * t2 * t2 * t2 - t1 * t1 * t1;
+                            let vw = volume_w * f;
+                            m[c] += mass_w * f;
+                            v[c] += vw;
+                            mx[c] += vw * vx;
+                            my[c] += vw * vy;
                         }
                     }
                 }
@@ -461,7 +479,10 @@ impl ExtentGrids {
                     let base = (k - first_row) * ncols;
                     for c in c_lo..=c_hi {
                         let i = base + c;
-                        let [mw, vw, vwx, vwy] = std::mem::replace(&mut sums[i], [0.0; 4]);
+                        let (mw, vw) = (sum_mass[i], sum_volume[i]);
+                        let (vwx, vwy) = (sum_vol_vx[i], sum_vol_vy[i]);
+                        (sum_mass[i], sum_volume[i], sum_vol_vx[i], sum_vol_vy[i]) =
+                            (0.0, 0.0, 0.0, 0.0);
                         if vw <= 0.0 || max_depth[i].is_nan() {
                             continue;
                         }
