@@ -594,7 +594,7 @@ fn lake_watch(json: &str, t_end: f64, level: f64, wet_depth_m: f64) -> (f64, f64
 
 /// A lake against a step bank: the water (level 0.4 m) stands at the foot of a 0.5 m step whose
 /// top is dry, a wet/dry edge on a near-vertical bank. (The lake covering the step is
-/// lake_at_rest.rs's `lake_at_rest_next_to_a_step_1d`, ignored: 1.13 m/s at 5 mm spacing.)
+/// lake_at_rest.rs's `lake_at_rest_next_to_a_step_1d`, ignored: 0.89 m/s at 5 mm spacing.)
 /// Bound as the other lakes: max |v| ≤ 1e-3 m/s.
 #[test]
 #[ignore = "reached: max |v| 0.61 m/s within 5 s at 5 mm spacing (bound 1e-3 m/s; 1.89 m/s before the bed \

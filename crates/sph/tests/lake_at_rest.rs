@@ -90,7 +90,7 @@ fn lake_at_rest_over_the_steep_bump_2d_grid() {
 /// A known hard case (the issue asks to report it): the pair bed term balances the step only as
 /// well as the SPH depth resolves it, and the water next to the step slumps across 2 h.
 #[test]
-#[ignore = "known hard case, reported: max |v| reached 1.13 m/s at 5 mm spacing (goal 1e-3 m/s)"]
+#[ignore = "known hard case, reported: max |v| reached 0.89 m/s at 5 mm spacing (goal 1e-3 m/s; 1.13 m/s before the wet/dry edge completion of b2d2d64)"]
 fn lake_at_rest_next_to_a_step_1d() {
     // A 0.5 m step at x = 0.5 under a 1 m surface (the profile needs increasing x: a 1 mm ramp).
     let xs = [0.0, 0.4995, 0.5005, 1.0];
