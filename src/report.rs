@@ -38,9 +38,11 @@ pub struct ReportArgs {
     /// Solver threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// Folder of the run records: each case run writes `<case>.json` there (its summary and
-    /// gauges, the commit, the time and the machine's load), which `--reuse` reads back.
-    #[arg(long, default_value = "target/report-runs")]
+    /// Folder of the run records: each case run writes `<case>.json.gz` there (its summary and
+    /// gauges, the commit, the time and the machine's load), which `--reuse` reads back. Kept
+    /// in the repository by default: the 10 m profiles take an hour or more each, and a report
+    /// written whole on another machine needs every case's record.
+    #[arg(long, default_value = "docs/paper-cases/records")]
     runs: PathBuf,
     /// Take a case from its record in `--runs` instead of running it, where one exists: a long
     /// report can be run in parts (`--only`), then written whole. The provenance table says
@@ -59,7 +61,23 @@ struct RunRecord {
     load_average_before: String,
     load_average_after: String,
     summary: floodsph_results::Summary,
+    /// The gauges' series; for the steady profiles (whose rows and plots read the last output
+    /// only) the last sample of each.
     gauges: Vec<floodsph_results::GaugeSeries>,
+}
+
+/// The record of a case in the folder of records.
+fn record_path(runs: &Path, file: &str) -> PathBuf {
+    runs.join(format!("{file}.gz"))
+}
+
+fn write_record(path: &Path, record: &RunRecord) -> Result<(), String> {
+    use std::io::Write as _;
+    let json = serde_json::to_vec(record).map_err(|e| e.to_string())?;
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+    gz.write_all(&json).map_err(|e| e.to_string())?;
+    let bytes = gz.finish().map_err(|e| e.to_string())?;
+    std::fs::write(path, bytes).map_err(|e| e.to_string())
 }
 
 const GVF_CASES: [(&str, GvfCase, usize, bool); 6] = [
@@ -134,8 +152,8 @@ fn now_utc() -> String {
 }
 
 fn read_record(path: &Path) -> Option<RunRecord> {
-    let text = std::fs::read_to_string(path).ok()?;
-    match serde_json::from_str(&text) {
+    let file = std::fs::File::open(path).ok()?;
+    match serde_json::from_reader(std::io::BufReader::new(flate2::read::GzDecoder::new(file))) {
         Ok(r) => Some(r),
         Err(e) => {
             eprintln!(
@@ -165,7 +183,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     let provenance = std::cell::RefCell::new(Vec::<Provenance>::new());
     let run_one = |file: &'static str| -> CaseRun {
         let path = args.scenarios.join(file);
-        let record_path = args.runs.join(file);
+        let record_path = record_path(&args.runs, file);
         let prepared = load_scenario(&path).map_err(|e| format!("{}: {e}", path.display()));
         if args.reuse {
             if let Some(r) = prepared
@@ -236,13 +254,20 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
                     load_average_before: load_before.clone(),
                     load_average_after: load_after.clone(),
                     summary: o.summary.clone(),
-                    gauges: o.gauges.clone(),
+                    gauges: if GVF_CASES.iter().any(|c| c.0 == file) {
+                        o.gauges
+                            .iter()
+                            .map(|g| floodsph_results::GaugeSeries {
+                                samples: g.samples.last().copied().into_iter().collect(),
+                                ..g.clone()
+                            })
+                            .collect()
+                    } else {
+                        o.gauges.clone()
+                    },
                 };
                 // A record that cannot be written costs only the reuse: say so, go on.
-                if let Err(e) = serde_json::to_string(&record)
-                    .map_err(|e| e.to_string())
-                    .and_then(|j| std::fs::write(&record_path, j).map_err(|e| e.to_string()))
-                {
+                if let Err(e) = write_record(&record_path, &record) {
                     eprintln!("  could not write {}: {e}", record_path.display());
                 }
             }
@@ -921,5 +946,36 @@ impl floodsph_sph::Observer for ProgressLines {
             eprintln!("  {p}");
         }
         std::ops::ControlFlow::Continue(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_reads_back_as_written() {
+        let record: RunRecord = serde_json::from_str(
+            r#"{"file":"paper_m2_1d_100m.json","commit":"abc1234","started_utc":"2026-12-18T08:47:00.754Z",
+            "threads":1,"load_average_before":"0.1 0.2 0.3","load_average_after":"0.4 0.5 0.6",
+            "summary":{"status":"completed","simulated_s":40000.0,"wall_s":1.4,"steps":5691,
+            "particles_max":167,"particles_final":162,"particles_lost":0,"particle_steps_per_s":6.5e5,
+            "particle_spacing_m":100.0,"threads":1,"volume":{"initial_m3":45562.9,"inflow_m3":1e5,
+            "outflow_m3":99939.9,"final_m3":45623.0,"error_pct":-3e-14,"boundaries":[]}},
+            "gauges":[{"name":"x00050","kind":"point","samples":[{"t":40000.0,"depth":2.799,
+            "level":19.399,"vx":0.8915,"vy":null,"discharge":null}]}]}"#,
+        )
+        .unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = record_path(dir.path(), &record.file);
+        assert!(path.to_string_lossy().ends_with("paper_m2_1d_100m.json.gz"));
+        write_record(&path, &record).unwrap();
+        let back = read_record(&path).expect("the record reads back");
+        assert_eq!(back.summary, record.summary);
+        assert_eq!(back.gauges, record.gauges);
+        assert_eq!((back.commit, back.threads), (record.commit, record.threads));
+        // Not a record (a plain JSON file, say): None, and the case is run instead.
+        std::fs::write(&path, b"{}").unwrap();
+        assert!(read_record(&path).is_none());
     }
 }

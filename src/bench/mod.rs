@@ -44,13 +44,10 @@ pub(crate) fn load_average() -> String {
         .unwrap_or_else(|_| "?".into())
 }
 
-/// The checkout's commit as `git describe --always --dirty` gives it ("unknown" outside git).
+/// The commit the binary was built from, as `git describe --always --dirty` gave it ("unknown"
+/// outside git).
 pub(crate) fn commit() -> String {
-    std::process::Command::new("git")
-        .args(["describe", "--always", "--dirty"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
+    // Set by build.rs at build time: a copied binary run from a checkout that has moved on
+    // still names its own code.
+    env!("FLOODSPH_BUILD_COMMIT").to_string()
 }
