@@ -257,7 +257,7 @@ pub(crate) struct ExtentGrids {
     band_rows: usize,
     /// This step's Σ m W, Σ V W, Σ V W vx and Σ V W vy of each cell, band by band: a band's
     /// cells four times over, one sum after the other (so that the loop over a row's cells
-    /// streams through four arrays, and vectorizes); zero between updates.
+    /// streams through four arrays); zero between updates.
     sums: Vec<f64>,
     /// The points whose support reaches each band (CSR).
     band_start: Vec<u32>,
@@ -455,7 +455,7 @@ impl ExtentGrids {
                         let x_first = gx0 + (a as f64 + 0.5) * cs - x;
                         let dy2 = dy * dy;
                         // Indexed, over slices of one length, with an i32 column (a usize
-                        // converts to f64 in several instructions): the loop vectorizes.
+                        // converts to f64 in several instructions), so that it can vectorize.
                         for c in 0..len {
                             let dx = x_first + (c as i32) as f64 * cs;
                             let q = (dx * dx + dy2).sqrt() * inv_h;
