@@ -965,7 +965,7 @@ mod tests {
     }
 
     #[test]
-    fn segment_lookup_reports_every_segment_near_a_box_once() {
+    fn segment_lookup_reports_every_segment_near_a_box() {
         // A 20 x 12 grid with scattered NODATA cells (many short walls); boxes from a fraction
         // of a bin to wider than the domain, so both the binned lookup and the direct scan of
         // the segments answer.
