@@ -258,8 +258,9 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
                         o.gauges
                             .iter()
                             .map(|g| floodsph_results::GaugeSeries {
+                                name: g.name.clone(),
+                                kind: g.kind,
                                 samples: g.samples.last().copied().into_iter().collect(),
-                                ..g.clone()
                             })
                             .collect()
                     } else {
