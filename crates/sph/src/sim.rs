@@ -133,6 +133,11 @@ pub struct Simulation {
     pub(crate) bed_z: Vec<f64>,
     /// The bed under each fluid particle (elevation, slope, curvature), sampled once per step.
     pub(crate) bed_under: Vec<BedSample>,
+    /// The bed the force pass balances the depth against (every point): b_i plus the kernel
+    /// average of the bed's departure from its tangent plane at i (see `compute_force_bed`).
+    force_bed: Vec<f64>,
+    /// Bed slope of every fluid particle and ghost, for `compute_force_bed`.
+    bed_slope: Vec<[f64; 2]>,
     // Fluid particles only.
     pub(crate) vx: Vec<f64>,
     pub(crate) vy: Vec<f64>,
@@ -240,6 +245,8 @@ impl Simulation {
             widened_steps: 0,
             bed_z: vec![0.0; n],
             bed_under: vec![BedSample::default(); n],
+            force_bed: Vec::new(),
+            bed_slope: Vec::new(),
             vx: seed.vx,
             vy: seed.vy,
             ax: vec![0.0; n],
@@ -473,9 +480,84 @@ impl Simulation {
         self.friction_radius_valid = false;
         self.prepare_neighbours(dt);
         self.compute_density_widening();
+        self.compute_force_bed();
         self.compute_velocity_gradients();
         self.compute_forces();
         self.update_smoothing_floor();
+    }
+
+    /// The bed the forces balance the depth against: b̃_i = b_i + Σ_j V_j δ_ij W_ij / Σ_j V_j W_ij
+    /// with δ_ij = b_j − b_i − (∇b_i + ∇b_j)/2 · x_ji, the bed's departure from what its slopes
+    /// predict (zero for any quadratic bed, to rounding). The SPH depth is smooth at the
+    /// kernel's scale, so a lake can only be level against a bed that is too: next to a step,
+    /// against b itself, the particles beside it had d + b off by a tenth of the step, and the
+    /// lake's energy grew (max |v| 0.89 m/s in 10 s at 5 mm; 0.049 against b̃). Where the bed
+    /// is smooth, b̃ = b to O(h³ b‴); a departure is taken from the slopes, not from the
+    /// Hessian, since the bicubic's Hessian jumps at cell edges (the slopes are continuous).
+    #[inline(never)]
+    fn compute_force_bed(&mut self) {
+        let n = self.n;
+        let total = self.x.len();
+        let kernel = self.kernel;
+        let (x, y, mass, density, h, bed_z, under, lists) = (
+            &self.x[..total],
+            &self.y[..total],
+            &self.mass[..total],
+            &self.density[..total],
+            &self.smoothing_length[..total],
+            &self.bed_z[..total],
+            &self.bed_under[..n],
+            &self.lists,
+        );
+        // Every point's bed slope: a ghost's is its source's, mirrored; a buffer's, none
+        // stored, is taken as the particle's own (the buffers continue the bed's plane).
+        let ghosts = self.ghost_source.len();
+        self.bed_slope.clear();
+        self.bed_slope
+            .extend(under.iter().map(|b| [b.dz_dx, b.dz_dy]));
+        self.bed_slope.extend((0..ghosts).map(|k| {
+            let b = &under[self.ghost_source[k] as usize];
+            let (sx, sy) = self.ghost_mirror[k].vector(b.dz_dx, b.dz_dy);
+            [sx, sy]
+        }));
+        let slope = &self.bed_slope[..];
+        self.force_bed.resize(total, 0.0);
+        let (fluid, rest) = self.force_bed.split_at_mut(n);
+        fluid.par_iter_mut().enumerate().for_each(|(i, out)| {
+            let at = kernel.at(h[i]);
+            let (xi, yi, bi) = (x[i], y[i], bed_z[i]);
+            let u = &under[i];
+            let (sx, sy) = (u.dz_dx, u.dz_dy);
+            let (mut weight, mut departure) = (0.0, 0.0);
+            for &j in lists.of(i) {
+                let j = j as usize;
+                let (rx, ry) = (x[j] - xi, y[j] - yi);
+                let (w, _) = at.w_and_dw(norm(rx, ry));
+                let vw = mass[j] / density[j] * w;
+                weight += vw;
+                let [sjx, sjy] = slope.get(j).copied().unwrap_or([sx, sy]);
+                let (tx, ty) = (0.5 * (sx + sjx), 0.5 * (sy + sjy));
+                departure += vw * (bed_z[j] - bi - tx * rx - ty * ry);
+            }
+            let shift = if weight > 0.0 {
+                departure / weight
+            } else {
+                0.0
+            };
+            // A plane's departures are rounding: keep its bed exactly, so that a planar bed's
+            // run does not depend on the order of this sum.
+            *out = if shift.abs() > PLANE_ROUNDING_M {
+                bi + shift
+            } else {
+                bi
+            };
+        });
+        let (ghost_part, buffer_part) = rest.split_at_mut(ghosts);
+        ghost_part.par_iter_mut().enumerate().for_each(|(k, out)| {
+            let s = self.ghost_source[k] as usize;
+            *out = bed_z[n + k] + (fluid[s] - bed_z[s]);
+        });
+        buffer_part.copy_from_slice(&bed_z[n + ghosts..total]);
     }
 
     /// The density pass, redone on wide lists if a particle outgrew the narrow ones.
@@ -1067,7 +1149,7 @@ impl Simulation {
             &self.mass[..total],
             &self.smoothing_length[..total],
             &self.pressure[..total],
-            &self.bed_z[..total],
+            &self.force_bed[..total],
         );
         self.pair_points.clear();
         self.pair_points
@@ -1181,10 +1263,11 @@ impl Simulation {
     /// The bed-following form is dv/dt = −t − [(g + v·K·v − t·∇b) / (1 + |∇b|²)] ∇b
     ///   = −t − g∇b − [(v·K·v − (t + g∇b)·∇b) / (1 + |∇b|²)] ∇b.
     /// The leading g∇b is taken as the same pair sum as t, applied to the bed:
-    /// G_i = ρ* Σ_j V_j (b_j − b_i) (P_i ∇W(h_i) + P_j ∇W(h_j)) (ρ* = density per unit depth).
-    /// Then t + G = ρ* Σ_j V_j (d_j + b_j − b_i)(…) vanishes identically for a level surface up
-    /// to the particles' zeroth-moment error, whatever the bed's shape, steps included: a lake at
-    /// rest stays at rest. A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
+    /// G_i = ρ* Σ_j V_j (b̃_j − b̃_i) (P_i ∇W(h_i) + P_j ∇W(h_j)) (ρ* = density per unit depth,
+    /// b̃ the bed smoothed at the kernel's scale, `compute_force_bed`). Then
+    /// t + G = ρ* Σ_j V_j (d_j + b̃_j − b̃_i)(…) vanishes for a surface d + b̃ level up to the
+    /// particles' zeroth-moment error, whatever the bed's shape: a lake at rest stays at rest.
+    /// A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
     /// At a wet/dry edge that error is the kernel's missing part, and G is completed there with
     /// the dry ground's elevation (see `ForceInputs::at_with`): the shoreline of a lake at rest
     /// is no longer pushed up its bank.
@@ -1476,7 +1559,8 @@ impl ForceInputs<'_> {
         let m_norm = (mx * mx + my * my).sqrt();
         let rise = if m_norm > 0.0 {
             let c = 0.75 * hi / m_norm;
-            (self.surface.z(xi - c * mx, yi - c * my) - bi).min(rho_i / dpd)
+            // Both elevations pointwise: the smoothed bed's shift is the same for the two.
+            (self.surface.z(xi - c * mx, yi - c * my) - b.z).min(rho_i / dpd)
         } else {
             0.0
         };
@@ -1572,6 +1656,9 @@ fn copy_to_ghosts(fluid: &[f64], ghosts: &mut [f64], source: &[u32]) {
         .zip(source.par_iter())
         .for_each(|(g, &s)| *g = fluid[s as usize]);
 }
+
+/// Below this the smoothed bed's shift is a plane's rounding (see `compute_force_bed`).
+const PLANE_ROUNDING_M: f64 = 1e-12;
 
 thread_local! {
     /// Per-thread buffer of (distance, mass) pairs for the density iterations.

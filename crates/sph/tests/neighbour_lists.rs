@@ -53,8 +53,9 @@ fn narrow_lists_give_the_wide_lists_bits_2d_dam_break_on_a_dry_slope() {
 }
 
 #[test]
-fn narrow_lists_give_the_wide_lists_bits_1d_lake_next_to_a_step() {
-    let widened = assert_same_bits(&scenario("lake_at_rest_step_1d.json"), 10.0);
+fn narrow_lists_give_the_wide_lists_bits_1d_dam_break_onto_a_dry_bed() {
+    // (The lake next to a step did this until the smoothed bed calmed it: no list outgrown.)
+    let widened = assert_same_bits(&scenario("ritter_1d.json"), 10.0);
     assert!(widened > 0, "no step outgrew the narrow lists");
 }
 
