@@ -1,5 +1,5 @@
 //! A lake at rest must stay at rest: over a smooth bump (1D profile, 2D grid DEM) and next to a
-//! step in the bed (a known hard case: reported, not asserted to 1e-3).
+//! step in the bed (a known hard case: its energy asserted, its speed reported, not to 1e-3).
 
 mod common;
 use common::*;
@@ -87,17 +87,43 @@ fn lake_at_rest_over_the_steep_bump_2d_grid() {
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
-/// A known hard case (the issue asks to report it): the pair bed term balances the step only as
-/// well as the SPH depth resolves it, and the water next to the step slumps across 2 h.
-#[test]
-#[ignore = "known hard case, reported: max |v| reached 0.89 m/s at 5 mm spacing (goal 1e-3 m/s; 1.13 m/s before the wet/dry edge completion of b2d2d64)"]
-fn lake_at_rest_next_to_a_step_1d() {
-    // A 0.5 m step at x = 0.5 under a 1 m surface (the profile needs increasing x: a 1 mm ramp).
+/// A 0.5 m step at x = 0.5 under a 1 m surface (the profile needs increasing x: a 1 mm ramp),
+/// 5 mm spacing, 10 s: 40 crossings of the basin.
+fn lake_next_to_a_step() -> (f64, f64) {
     let xs = [0.0, 0.4995, 0.5005, 1.0];
     let zs = [0.0, 0.0, 0.5, 0.5];
-    let (vmax, eta, _) = watch(&profile_json(&xs, &zs, 1.0, 0.005), 10.0, 20, 1.0);
-    println!("lake next to a step 1D: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m");
+    let json = profile_json(&xs, &zs, 1.0, 0.005);
+    let energy_start = Simulation::from_scenario(&prepared(&json), &pool(2))
+        .unwrap()
+        .energy_j();
+    let (vmax, eta, sim) = watch(&json, 10.0, 20, 1.0);
+    println!(
+        "lake next to a step 1D: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m, energy change {:.3e} J",
+        sim.energy_j() - energy_start
+    );
+    (vmax, sim.energy_j() - energy_start)
+}
+
+/// A known hard case (the issue asks to report it): the SPH depth is smooth at the kernel's
+/// scale and cannot follow a step, so the forces balance it against the bed smoothed at that
+/// scale; what is left is the initial lattice's imbalance (d + b̃ off by about 2 cm at the two
+/// particles beside the step), which rings through the basin without decaying.
+#[test]
+#[ignore = "known hard case, reported: max |v| 4.9e-2 m/s at 5 mm spacing, about 0.05 at 1 cm and 2.5 mm alike (goal 1e-3 m/s: needs an initial state in balance with the smoothed bed); 0.89 m/s before the smoothed bed of cedb24d"]
+fn lake_at_rest_next_to_a_step_1d() {
+    let (vmax, ..) = lake_next_to_a_step();
     assert!(vmax <= 1e-3, "max |v| {vmax}");
+}
+
+/// The same lake must at least not feed on itself: before the smoothed bed its energy grew by
+/// 356 J in 10 s and its speed reached 0.89 m/s, 28 % of √(g h). Bounds: the energy not rising
+/// by more than 0.1 J (the kinetic energy of all its 750 kg moving at 0.016 m/s; reached: it
+/// falls by 5.4 J), the speed within 0.1 m/s (3 % of √(g h)).
+#[test]
+fn lake_at_rest_next_to_a_step_1d_does_not_gain_energy() {
+    let (vmax, energy_change) = lake_next_to_a_step();
+    assert!(energy_change <= 0.1, "energy rose by {energy_change} J");
+    assert!(vmax <= 0.1, "max |v| {vmax}");
 }
 
 fn grid_terrain(f: impl Fn(f64, f64) -> f64) -> String {
