@@ -72,6 +72,11 @@ impl BedSurface {
         }
     }
 
+    /// Whether the bed is one plane (every departure from its slopes is zero).
+    pub fn is_plane(&self) -> bool {
+        matches!(self.bed, Bed::Plane { .. })
+    }
+
     /// The bed at (x, y); in 1D y is ignored.
     pub fn sample(&self, x: f64, y: f64) -> BedSample {
         match &self.bed {

@@ -496,6 +496,12 @@ impl Simulation {
     /// Hessian, since the bicubic's Hessian jumps at cell edges (the slopes are continuous).
     #[inline(never)]
     fn compute_force_bed(&mut self) {
+        if self.bed.is_plane() {
+            // Nothing departs from a plane: the pass would only add rounding (dropped anyway).
+            self.force_bed.clear();
+            self.force_bed.extend_from_slice(&self.bed_z);
+            return;
+        }
         let n = self.n;
         let total = self.x.len();
         let kernel = self.kernel;
