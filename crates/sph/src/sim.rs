@@ -134,9 +134,9 @@ pub struct Simulation {
     /// The bed under each fluid particle (elevation, slope, curvature), sampled once per step.
     pub(crate) bed_under: Vec<BedSample>,
     /// The bed the force pass balances the depth against (every point): b_i plus the kernel
-    /// average of the bed's departure from its tangent plane at i (see `compute_force_bed`).
+    /// average of the bed's departure from what its slopes predict (see `complete_force_bed`).
     force_bed: Vec<f64>,
-    /// Bed slope of every fluid particle and ghost, for `compute_force_bed`.
+    /// Bed slope of every fluid particle and ghost, for the departures (`complete_force_bed`).
     bed_slope: Vec<[f64; 2]>,
     // Fluid particles only.
     pub(crate) vx: Vec<f64>,
@@ -480,89 +480,43 @@ impl Simulation {
         self.friction_radius_valid = false;
         self.prepare_neighbours(dt);
         self.compute_density_widening();
-        self.compute_force_bed();
+        self.complete_force_bed();
         self.compute_velocity_gradients();
         self.compute_forces();
         self.update_smoothing_floor();
     }
 
-    /// The bed the forces balance the depth against: b̃_i = b_i + Σ_j V_j δ_ij W_ij / Σ_j V_j W_ij
+    /// The bed the forces balance the depth against, b̃_i = b_i + Σ_j m_j δ_ij W_ij / Σ_j m_j W_ij
     /// with δ_ij = b_j − b_i − (∇b_i + ∇b_j)/2 · x_ji, the bed's departure from what its slopes
-    /// predict (zero for any quadratic bed, to rounding). The SPH depth is smooth at the
-    /// kernel's scale, so a lake can only be level against a bed that is too: next to a step,
-    /// against b itself, the particles beside it had d + b off by a tenth of the step, and the
-    /// lake's energy grew (max |v| 0.89 m/s in 10 s at 5 mm; 0.049 against b̃). Where the bed
-    /// is smooth, b̃ = b to O(h³ b‴); a departure is taken from the slopes, not from the
-    /// Hessian, since the bicubic's Hessian jumps at cell edges (the slopes are continuous).
-    #[inline(never)]
-    fn compute_force_bed(&mut self) {
+    /// predict (zero for any quadratic bed, to rounding): the fluid particles' is summed in the
+    /// density pass, at its final h; here the ghosts' (their source's shift on their own bed)
+    /// and the buffers' (their own bed). The SPH depth is smooth at the kernel's scale, so a
+    /// lake can only be level against a bed that is too: next to a step, against b itself, the
+    /// particles beside it had d + b off by a tenth of the step, and the lake's energy grew
+    /// (max |v| 0.89 m/s in 10 s at 5 mm). Where the bed is smooth, b̃ = b to O(h³ b‴); the
+    /// departure is taken from the slopes, not from the Hessian, since the bicubic's Hessian
+    /// jumps at cell edges (the slopes are continuous).
+    fn complete_force_bed(&mut self) {
+        let n = self.n;
+        let total = self.x.len();
         if self.bed.is_plane() {
-            // Nothing departs from a plane: the pass would only add rounding (dropped anyway).
+            // Nothing departs from a plane.
             self.force_bed.clear();
             self.force_bed.extend_from_slice(&self.bed_z);
             return;
         }
-        let n = self.n;
-        let total = self.x.len();
-        let kernel = self.kernel;
-        let (x, y, mass, density, h, bed_z, under, lists) = (
-            &self.x[..total],
-            &self.y[..total],
-            &self.mass[..total],
-            &self.density[..total],
-            &self.smoothing_length[..total],
-            &self.bed_z[..total],
-            &self.bed_under[..n],
-            &self.lists,
-        );
-        // Every point's bed slope: a ghost's is its source's, mirrored; a buffer's, none
-        // stored, is taken as the particle's own (the buffers continue the bed's plane).
+        let bed_z = &self.bed_z[..total];
         let ghosts = self.ghost_source.len();
-        self.bed_slope.clear();
-        self.bed_slope
-            .extend(under.iter().map(|b| [b.dz_dx, b.dz_dy]));
-        self.bed_slope.extend((0..ghosts).map(|k| {
-            let b = &under[self.ghost_source[k] as usize];
-            let (sx, sy) = self.ghost_mirror[k].vector(b.dz_dx, b.dz_dy);
-            [sx, sy]
-        }));
-        let slope = &self.bed_slope[..];
-        self.force_bed.resize(total, 0.0);
-        let (fluid, rest) = self.force_bed.split_at_mut(n);
-        fluid.par_iter_mut().enumerate().for_each(|(i, out)| {
-            let at = kernel.at(h[i]);
-            let (xi, yi, bi) = (x[i], y[i], bed_z[i]);
-            let u = &under[i];
-            let (sx, sy) = (u.dz_dx, u.dz_dy);
-            let (mut weight, mut departure) = (0.0, 0.0);
-            for &j in lists.of(i) {
-                let j = j as usize;
-                let (rx, ry) = (x[j] - xi, y[j] - yi);
-                let (w, _) = at.w_and_dw(norm(rx, ry));
-                let vw = mass[j] / density[j] * w;
-                weight += vw;
-                let [sjx, sjy] = slope.get(j).copied().unwrap_or([sx, sy]);
-                let (tx, ty) = (0.5 * (sx + sjx), 0.5 * (sy + sjy));
-                departure += vw * (bed_z[j] - bi - tx * rx - ty * ry);
-            }
-            let shift = if weight > 0.0 {
-                departure / weight
-            } else {
-                0.0
-            };
-            // A plane's departures are rounding: keep its bed exactly, so that a planar bed's
-            // run does not depend on the order of this sum.
-            *out = if shift.abs() > PLANE_ROUNDING_M {
-                bi + shift
-            } else {
-                bi
-            };
-        });
+        let (fluid, rest) = self.force_bed[..total].split_at_mut(n);
         let (ghost_part, buffer_part) = rest.split_at_mut(ghosts);
-        ghost_part.par_iter_mut().enumerate().for_each(|(k, out)| {
-            let s = self.ghost_source[k] as usize;
-            *out = bed_z[n + k] + (fluid[s] - bed_z[s]);
-        });
+        ghost_part
+            .par_iter_mut()
+            .with_min_len(1024)
+            .enumerate()
+            .for_each(|(k, out)| {
+                let s = self.ghost_source[k] as usize;
+                *out = bed_z[n + k] + (fluid[s] - bed_z[s]);
+            });
         buffer_part.copy_from_slice(&bed_z[n + ghosts..total]);
     }
 
@@ -1047,51 +1001,81 @@ impl Simulation {
         let (constant, floor) = (&self.smoothing_constant, &self.smoothing_floor);
         let g = GRAVITY;
         let density_per_depth = p.density_per_depth;
+        let smooth_bed = !self.bed.is_plane();
+        if smooth_bed {
+            // Every point's bed slope, for the departures: a ghost's is its source's,
+            // mirrored; a buffer's, none stored, is taken as the particle's own (the buffers
+            // continue the bed's plane).
+            let ghosts = self.ghost_source.len();
+            let under = &self.bed_under[..n];
+            self.bed_slope.clear();
+            self.bed_slope
+                .extend(under.iter().map(|b| [b.dz_dx, b.dz_dy]));
+            self.bed_slope.extend((0..ghosts).map(|k| {
+                let b = &under[self.ghost_source[k] as usize];
+                let (sx, sy) = self.ghost_mirror[k].vector(b.dz_dx, b.dz_dy);
+                [sx, sy]
+            }));
+        }
+        let (bed_z, slope) = (&self.bed_z[..total], &self.bed_slope[..]);
+        self.force_bed.resize(total, 0.0);
         let narrow_limit_reached = (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
             &mut self.pressure[..n],
+            &mut self.force_bed[..n],
         )
             .into_par_iter()
             .enumerate()
-            .map(|(i, (rho_out, h_out, pressure_out))| {
+            .map(|(i, (rho_out, h_out, pressure_out, force_bed_out))| {
                 let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
                 let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
                 // The search radius covers the floor (`prepare_neighbours`).
                 let h_floor = floor[i].min(h_limit);
                 let reach = 2.0 * h_limit;
-                let (xi, yi) = (x[i], y[i]);
+                let (xi, yi, bi) = (x[i], y[i], bed_z[i]);
+                let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
                 PAIRS.with_borrow_mut(|buffer| {
                     // Every candidate is written and the write position advances only for
                     // those within reach (nearly all): no `push` and its capacity test.
                     let list = lists.of(i);
                     if buffer.len() < list.len() {
-                        buffer.resize(list.len(), (0.0, 0.0));
+                        buffer.resize(list.len(), (0.0, 0.0, 0.0));
                     }
                     let slots = &mut buffer[..list.len()];
                     let mut kept = 0;
                     for &j in list {
                         let j = j as usize;
-                        let r = norm(xi - x[j], yi - y[j]);
-                        slots[kept] = (r, mass[j]);
+                        let (rx, ry) = (x[j] - xi, y[j] - yi);
+                        let r = norm(rx, ry);
+                        // The bed's departure from what the two slopes predict (zero for any
+                        // quadratic bed; see `complete_force_bed`).
+                        let departure = if smooth_bed {
+                            let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
+                            bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
+                        } else {
+                            0.0
+                        };
+                        slots[kept] = (r, mass[j], departure);
                         kept += (r < reach) as usize;
                     }
                     let pairs = &slots[..kept];
                     let mut rho = *rho_out;
                     let mut h;
-                    let (mut sum, mut alpha);
+                    let (mut sum, mut alpha, mut departure);
                     let mut iterations = 0;
                     loop {
                         h = smoothing_length_of(p, constant[i], rho)
                             .min(h_limit)
                             .max(h_floor);
                         let at = kernel.at(h);
-                        (sum, alpha) = (0.0, 0.0);
+                        (sum, alpha, departure) = (0.0, 0.0, 0.0);
                         // Beyond the support W and ∂W/∂r are zero: no test per pair.
-                        for &(r, m) in pairs {
+                        for &(r, m, delta) in pairs {
                             let (w, dw) = at.w_and_dw(r);
                             sum += m * w;
                             alpha -= m * r * dw;
+                            departure += m * w * delta;
                         }
                         iterations += 1;
                         let residual = rho - sum;
@@ -1120,6 +1104,14 @@ impl Simulation {
                     *rho_out = sum;
                     *h_out = h;
                     *pressure_out = g / (2.0 * density_per_depth * omega);
+                    let shift = departure / sum;
+                    // A plane's departures are rounding: keep its bed exactly, so that a planar
+                    // bed's run does not depend on the order of this sum.
+                    *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
+                        bi + shift
+                    } else {
+                        bi
+                    };
                     // Stopped at a narrow list's limit that the wide lists would have let it
                     // pass: the step must be redone with those.
                     h >= h_limit && h_limit < wide_limit
@@ -1270,7 +1262,7 @@ impl Simulation {
     ///   = −t − g∇b − [(v·K·v − (t + g∇b)·∇b) / (1 + |∇b|²)] ∇b.
     /// The leading g∇b is taken as the same pair sum as t, applied to the bed:
     /// G_i = ρ* Σ_j V_j (b̃_j − b̃_i) (P_i ∇W(h_i) + P_j ∇W(h_j)) (ρ* = density per unit depth,
-    /// b̃ the bed smoothed at the kernel's scale, `compute_force_bed`). Then
+    /// b̃ the bed smoothed at the kernel's scale, `complete_force_bed`). Then
     /// t + G = ρ* Σ_j V_j (d_j + b̃_j − b̃_i)(…) vanishes for a surface d + b̃ level up to the
     /// particles' zeroth-moment error, whatever the bed's shape: a lake at rest stays at rest.
     /// A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
@@ -1663,12 +1655,12 @@ fn copy_to_ghosts(fluid: &[f64], ghosts: &mut [f64], source: &[u32]) {
         .for_each(|(g, &s)| *g = fluid[s as usize]);
 }
 
-/// Below this the smoothed bed's shift is a plane's rounding (see `compute_force_bed`).
+/// Below this the smoothed bed's shift is a plane's rounding (see `complete_force_bed`).
 const PLANE_ROUNDING_M: f64 = 1e-12;
 
 thread_local! {
     /// Per-thread buffer of (distance, mass) pairs for the density iterations.
-    static PAIRS: std::cell::RefCell<Vec<(f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
+    static PAIRS: std::cell::RefCell<Vec<(f64, f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
     /// Per-thread per-pair scratch of the force pass.
     static FORCE_PAIRS: std::cell::RefCell<ForcePairs> = std::cell::RefCell::new(ForcePairs::default());
 }
