@@ -106,19 +106,20 @@ fn lake_next_to_a_step() -> (f64, f64) {
 
 /// A known hard case (the issue asks to report it): the SPH depth is smooth at the kernel's
 /// scale and cannot follow a step, so the forces balance it against the bed smoothed at that
-/// scale; what is left is the initial lattice's imbalance (d + b̃ off by about 2 cm at the two
+/// scale; what is left is the initial lattice's imbalance (d + b̃ off by a few cm at the two
 /// particles beside the step), which rings through the basin without decaying.
 #[test]
-#[ignore = "known hard case, reported: max |v| 4.9e-2 m/s at 5 mm spacing, about 0.05 at 1 cm and 2.5 mm alike (goal 1e-3 m/s: needs an initial state in balance with the smoothed bed); 0.89 m/s before the smoothed bed of cedb24d"]
+#[ignore = "known hard case, reported: max |v| 3.2e-2 m/s at 5 mm spacing, 5.4e-2 at 1 cm (goal 1e-3 m/s: needs an initial state in balance with the smoothed bed); 0.89 m/s before the smoothed bed of cedb24d/993f06f; at 2.5 mm still unstable (0.45 m/s, energy +823 J)"]
 fn lake_at_rest_next_to_a_step_1d() {
     let (vmax, ..) = lake_next_to_a_step();
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
-/// The same lake must at least not feed on itself: before the smoothed bed its energy grew by
+/// The same lake must at least not feed on itself (at 5 mm; at 2.5 mm it still does, see
+/// BENCHMARKS.md, session 9): before the smoothed bed its energy grew by
 /// 356 J in 10 s and its speed reached 0.89 m/s, 28 % of √(g h). Bounds: the energy not rising
 /// by more than 0.1 J (the kinetic energy of all its 750 kg moving at 0.016 m/s; reached: it
-/// falls by 5.4 J), the speed within 0.1 m/s (3 % of √(g h)).
+/// falls by 2.8 J), the speed within 0.1 m/s (3 % of √(g h)).
 #[test]
 fn lake_at_rest_next_to_a_step_1d_does_not_gain_energy() {
     let (vmax, energy_change) = lake_next_to_a_step();
