@@ -1659,7 +1659,7 @@ fn copy_to_ghosts(fluid: &[f64], ghosts: &mut [f64], source: &[u32]) {
 const PLANE_ROUNDING_M: f64 = 1e-12;
 
 thread_local! {
-    /// Per-thread buffer of (distance, mass) pairs for the density iterations.
+    /// Per-thread buffer of (distance, mass, bed departure) per pair for the density iterations.
     static PAIRS: std::cell::RefCell<Vec<(f64, f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
     /// Per-thread per-pair scratch of the force pass.
     static FORCE_PAIRS: std::cell::RefCell<ForcePairs> = std::cell::RefCell::new(ForcePairs::default());
