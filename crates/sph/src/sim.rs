@@ -1003,17 +1003,18 @@ impl Simulation {
         let density_per_depth = p.density_per_depth;
         let smooth_bed = !self.bed.is_plane();
         if smooth_bed {
-            // Every point's bed slope, for the departures: a ghost's is its source's,
-            // mirrored; a buffer's, none stored, is taken as the particle's own (the buffers
-            // continue the bed's plane).
+            // Every point's bed slope, for the departures, at most `SLOPE_CAP`: a ghost's is
+            // its source's, mirrored; a buffer's, none stored, is taken as the particle's own
+            // (the buffers continue the bed's plane).
             let ghosts = self.ghost_source.len();
             let under = &self.bed_under[..n];
             self.bed_slope.clear();
+            let cap = |v: f64| v.clamp(-SLOPE_CAP, SLOPE_CAP);
             self.bed_slope
-                .extend(under.iter().map(|b| [b.dz_dx, b.dz_dy]));
+                .extend(under.iter().map(|b| [cap(b.dz_dx), cap(b.dz_dy)]));
             self.bed_slope.extend((0..ghosts).map(|k| {
                 let b = &under[self.ghost_source[k] as usize];
-                let (sx, sy) = self.ghost_mirror[k].vector(b.dz_dx, b.dz_dy);
+                let (sx, sy) = self.ghost_mirror[k].vector(cap(b.dz_dx), cap(b.dz_dy));
                 [sx, sy]
             }));
         }
@@ -1657,6 +1658,14 @@ fn copy_to_ghosts(fluid: &[f64], ghosts: &mut [f64], source: &[u32]) {
 
 /// Below this the smoothed bed's shift is a plane's rounding (see `complete_force_bed`).
 const PLANE_ROUNDING_M: f64 = 1e-12;
+
+/// The steepest slope (84°) a departure takes from the bed's own slopes. A point on a step's
+/// ramp has the ramp's slope (500 for the 1 mm ramp of a 0.5 m step), and its prediction over
+/// a kernel would be an error of several times the step, switched on and off as particles
+/// cross the ramp: at 2.5 mm spacing that lake gained 823 J and reached 0.45 m/s; capped,
+/// 0.04 m/s. Every bed meant for the bed-following equations is far below it (the EA DEMs'
+/// steepest cell-to-cell slope is 0.016), and keeps its bits.
+const SLOPE_CAP: f64 = 10.0;
 
 thread_local! {
     /// Per-thread buffer of (distance, mass, bed departure) per pair for the density iterations.

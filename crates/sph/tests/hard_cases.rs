@@ -597,9 +597,10 @@ fn lake_watch(json: &str, t_end: f64, level: f64, wet_depth_m: f64) -> (f64, f64
 /// lake_at_rest.rs's `lake_at_rest_next_to_a_step_1d`, ignored: 0.89 m/s at 5 mm spacing.)
 /// Bound as the other lakes: max |v| ≤ 1e-3 m/s.
 #[test]
-#[ignore = "reached: max |v| 0.61 m/s within 5 s at 5 mm spacing (bound 1e-3 m/s; 1.89 m/s before the bed \
-            term was completed at wet/dry edges): on a near-vertical bank the bed's restoring force \
-            g grad b / (1 + |grad b|^2) vanishes, so the water still runs up onto the dry top"]
+#[ignore = "reached: max |v| 0.30 m/s within 5 s at 5 mm spacing (bound 1e-3 m/s; 0.61 m/s before the \
+            smoothed bed of 993f06f with its slope cap, 1.89 m/s before the bed term was completed at wet/dry \
+            edges): on a near-vertical bank the bed's restoring force g grad b / (1 + |grad b|^2) vanishes, so \
+            the water still runs up onto the dry top"]
 fn lake_at_rest_against_a_dry_step_bank() {
     let json = format!(
         r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
