@@ -554,17 +554,21 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
     if !ea2_runs.is_empty() {
         writeln!(
             md,
-            "### EA test 2: depth at the 16 points at the end (48 h)\n"
+            "### EA test 2: depth at the 16 points at the end (48 h)\n\n\
+             Level minus the point's bed; dry where the depth is under the scenario's \
+             `wet_depth_m` (1 cm: a thin film's kernel reaches a point it does not fill).\n"
         )?;
         let header: Vec<String> = (1..=16).map(|k| format!("p{k}")).collect();
         writeln!(md, "| file | {} |", header.join(" | "))?;
         writeln!(md, "|---|{}", "---|".repeat(16))?;
         for r in &ea2_runs {
-            let Some((_, o)) = r.ok() else { continue };
+            let Some((p, o)) = r.ok() else { continue };
+            let wet_depth = p.scenario.output.wet_depth_m();
             let depths: Vec<String> = (1..=16)
                 .map(|k| {
                     let g = o.gauges.iter().find(|g| g.name == format!("p{k}"));
                     g.and_then(|g| g.samples.last())
+                        .filter(|s| s.depth.is_some_and(|d| d >= wet_depth))
                         .and_then(|s| s.level)
                         .map_or("dry".into(), |z| {
                             format!("{:.3}", z - TEST2_POINT_BED_M[k - 1])
