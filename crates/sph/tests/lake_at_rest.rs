@@ -109,14 +109,14 @@ fn lake_next_to_a_step() -> (f64, f64) {
 /// scale; what is left is the initial lattice's imbalance (d + b̃ off by a few cm at the two
 /// particles beside the step), which rings through the basin without decaying.
 #[test]
-#[ignore = "known hard case, reported: max |v| 3.2e-2 m/s at 5 mm spacing, 5.4e-2 at 1 cm (goal 1e-3 m/s: needs an initial state in balance with the smoothed bed); 0.89 m/s before the smoothed bed of cedb24d/993f06f; at 2.5 mm still unstable (0.45 m/s, energy +823 J)"]
+#[ignore = "known hard case, reported: max |v| 3.2e-2 m/s at 5 mm spacing, 5.4e-2 at 1 cm (goal 1e-3 m/s: needs an initial state in balance with the smoothed bed); 4.0e-2 at 2.5 mm; 0.89 m/s at 5 mm before the smoothed bed of cedb24d/993f06f/7f53121"]
 fn lake_at_rest_next_to_a_step_1d() {
     let (vmax, ..) = lake_next_to_a_step();
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
-/// The same lake must at least not feed on itself (at 5 mm; at 2.5 mm it still does, see
-/// BENCHMARKS.md, session 9): before the smoothed bed its energy grew by
+/// The same lake must at least not feed on itself (at 5 mm; at 2.5 mm its energy still rises
+/// by 4.4 J, BENCHMARKS.md, session 9): before the smoothed bed its energy grew by
 /// 356 J in 10 s and its speed reached 0.89 m/s, 28 % of √(g h). Bounds: the energy not rising
 /// by more than 0.1 J (the kinetic energy of all its 750 kg moving at 0.016 m/s; reached: it
 /// falls by 2.8 J), the speed within 0.1 m/s (3 % of √(g h)).
