@@ -499,12 +499,7 @@ impl Simulation {
     fn complete_force_bed(&mut self) {
         let n = self.n;
         let total = self.x.len();
-        if self.bed.is_plane() {
-            // Nothing departs from a plane.
-            self.force_bed.clear();
-            self.force_bed.extend_from_slice(&self.bed_z);
-            return;
-        }
+        // (On a plane the density pass wrote b̃ = b, so the ghosts' shift is exactly zero too.)
         let bed_z = &self.bed_z[..total];
         let ghosts = self.ghost_source.len();
         let (fluid, rest) = self.force_bed[..total].split_at_mut(n);
