@@ -851,6 +851,34 @@ fn output_and_numerics_rules() {
         "numerics.min_friction_depth_m",
         "must be > 0",
     );
+    let mut settled = plane_2d();
+    settled["numerics"]["initial_settling_s"] = json!(2);
+    assert_refused(
+        &with(
+            settled.clone(),
+            &[("/numerics/initial_settling_s", json!(0))],
+        ),
+        "numerics.initial_settling_s",
+        "must be > 0",
+    );
+    assert_refused(
+        &settled,
+        "numerics.initial_settling_s",
+        "closed domain; this scenario has 4 open boundaries",
+    );
+    assert_refused(
+        &with(settled.clone(), &[("/boundaries", json!([]))]),
+        "numerics.initial_settling_s",
+        "initial_water[1] has a velocity",
+    );
+    let lake = with(
+        settled,
+        &[
+            ("/boundaries", json!([])),
+            ("/initial_water/1/velocity", json!([0, 0])),
+        ],
+    );
+    assert!(load(&lake.to_string()).is_ok());
 }
 
 #[test]

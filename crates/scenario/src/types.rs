@@ -222,6 +222,9 @@ pub struct Numerics {
     /// Stop before `duration_s` once the flow is steady (an extension of the format).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stop_when_steady: Option<SteadyStop>,
+    /// Let the initial water settle for this long before t = 0 (an extension of the format).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_settling_s: Option<f64>,
 }
 
 /// `numerics.stop_when_steady`: the run stops at the first output time at which, over the last

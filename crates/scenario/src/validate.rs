@@ -132,7 +132,38 @@ pub fn validate(scenario: &Scenario) -> Result<(), ScenarioError> {
     }
     gauges(&scenario.gauges, dims)?;
     output(&scenario.output, scenario.duration_s)?;
-    numerics(&scenario.numerics)
+    numerics(&scenario.numerics)?;
+    settling(scenario)
+}
+
+/// Settling damps the water toward rest in a closed domain: water moving, entering or leaving
+/// at t = 0 would be lost to it or booked before the run.
+fn settling(scenario: &Scenario) -> Check {
+    let Some(s) = scenario.numerics.initial_settling_s else {
+        return Ok(());
+    };
+    let path = "numerics.initial_settling_s";
+    positive(path, s)?;
+    if !scenario.boundaries.is_empty() {
+        return fail(
+            path,
+            format!(
+                "settles a lake in a closed domain; this scenario has {} open boundaries (remove them or this field)",
+                scenario.boundaries.len()
+            ),
+        );
+    }
+    if let Some(i) = scenario.initial_water.iter().position(|w| {
+        w.velocity
+            .as_ref()
+            .is_some_and(|v| v.iter().any(|&c| c != 0.0))
+    }) {
+        return fail(
+            path,
+            format!("settles water at rest; initial_water[{i}] has a velocity"),
+        );
+    }
+    Ok(())
 }
 
 fn terrain(terrain: &Terrain, dims: u8) -> Check {

@@ -273,6 +273,9 @@ pub fn output_times(duration_s: f64, interval_s: f64) -> Vec<f64> {
     times
 }
 
+/// The initial settling's damping rate times its duration.
+const SETTLING_DAMPING: f64 = 20.0;
+
 impl Simulation {
     /// Set up the particles of a scenario (refusing what this version cannot simulate yet).
     pub fn from_scenario(
@@ -293,7 +296,46 @@ impl Simulation {
                 "the initial water covers no part of the domain".into(),
             ));
         }
-        Ok(pool.install(|| Simulation::new(prepared, params, seed)))
+        let mut sim = pool.install(|| Simulation::new(prepared, params, seed));
+        if let Some(duration_s) = prepared.scenario.numerics.initial_settling_s {
+            sim.settle(duration_s, pool)?;
+        }
+        Ok(sim)
+    }
+
+    /// Let the initial water settle for `duration_s` before t = 0 (`numerics.initial_settling_s`,
+    /// closed domains only): the particles move under their own forces with their velocities
+    /// damped, then stop, and the clock starts. Where the bed is rough at the kernel's scale (a
+    /// step: d + b̃ off by centimetres at the particles beside it) the lattice the water is laid
+    /// on is not in balance with the discrete bed, and undamped that imbalance rings through a
+    /// lake without decaying. The damping takes e^-20 off any motion over the settling time;
+    /// heavier damping is not better: the lattice's rearrangement is a slow creep that
+    /// overdamping slows further (BENCHMARKS.md, session 10).
+    fn settle(&mut self, duration_s: f64, pool: &rayon::ThreadPool) -> Result<(), SolverError> {
+        let n = self.n;
+        if n == 0 {
+            return Ok(());
+        }
+        let damping_per_s = SETTLING_DAMPING / duration_s;
+        let first_dt = pool.install(|| self.stable_dt());
+        while self.t < duration_s {
+            let t0 = self.t;
+            self.step_towards(duration_s, first_dt, pool)?;
+            let keep = (-damping_per_s * (self.t - t0)).exp();
+            self.scale_velocities(keep);
+            if self.has_invalid_state() {
+                return Err(SolverError::Diverged {
+                    t_s: self.t - duration_s,
+                    reason: "a particle's state is not finite while the initial water settled"
+                        .into(),
+                });
+            }
+        }
+        self.scale_velocities(0.0);
+        self.t = 0.0;
+        self.steps = 0;
+        self.widened_steps = 0;
+        Ok(())
     }
 
     /// Step (at the stable time step) until exactly `t_s`.

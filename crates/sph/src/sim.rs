@@ -381,6 +381,14 @@ impl Simulation {
         self.steps += 1;
     }
 
+    /// v ← factor v for every fluid particle (the initial settling's damping).
+    pub(crate) fn scale_velocities(&mut self, factor: f64) {
+        let n = self.n;
+        for v in self.vx[..n].iter_mut().chain(self.vy[..n].iter_mut()) {
+            *v *= factor;
+        }
+    }
+
     /// v ← s (v + a Δt), s the friction factor (friction implicit in |v|).
     #[inline(never)]
     fn kick(&mut self, dt: f64) {

@@ -594,20 +594,20 @@ fn lake_watch(json: &str, t_end: f64, level: f64, wet_depth_m: f64) -> (f64, f64
 
 /// A lake against a step bank: the water (level 0.4 m) stands at the foot of a 0.5 m step whose
 /// top is dry, a wet/dry edge on a near-vertical bank. (The lake covering the step is
-/// lake_at_rest.rs's `lake_at_rest_next_to_a_step_1d`, ignored: 0.89 m/s at 5 mm spacing.)
-/// Bound as the other lakes: max |v| ≤ 1e-3 m/s.
+/// lake_at_rest.rs's `lake_at_rest_next_to_a_step_1d`.) Bound as the other lakes: max |v| ≤
+/// 1e-3 m/s. Laid on its lattice the water is not in balance at the bank, and unsettled it ran
+/// up onto the dry top at 0.30 m/s (0.61 before the smoothed bed of 993f06f with its slope cap,
+/// 1.89 before the bed term was completed at wet/dry edges); settled for 8 s first
+/// (`numerics.initial_settling_s`) the last particle rests on the bank's ramp, and the lake
+/// stays at rest (7.1e-5 m/s).
 #[test]
-#[ignore = "reached: max |v| 0.30 m/s within 5 s at 5 mm spacing (bound 1e-3 m/s; 0.61 m/s before the \
-            smoothed bed of 993f06f with its slope cap, 1.89 m/s before the bed term was completed at wet/dry \
-            edges): on a near-vertical bank the bed's restoring force g grad b / (1 + |grad b|^2) vanishes, so \
-            the water still runs up onto the dry top"]
 fn lake_at_rest_against_a_dry_step_bank() {
     let json = format!(
         r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
         "terrain": {},
         "manning": 0,
         "initial_water": [ {{ "box": [0, 2], "level": 0.4 }} ],
-        "numerics": {{ "particle_spacing_m": 0.005 }} }}"#,
+        "numerics": {{ "particle_spacing_m": 0.005, "initial_settling_s": 8 }} }}"#,
         step_profile(2.0, 1.0, 0.5, 0.001)
     );
     let (vmax, eta, w) = lake_watch(&json, 5.0, 0.4, 0.01);
@@ -680,7 +680,8 @@ fn bowl_json(
 #[test]
 #[ignore = "reached: max |v| 6.2e-2 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), 0.0198 m/s), \
             surface off by 4.7 mm; the energy rises 1.8 times the peak kinetic energy; before the bed term \
-            was completed at wet/dry edges 0.195 m/s, 1.8 cm and 6.8 times"]
+            was completed at wet/dry edges 0.195 m/s, 1.8 cm and 6.8 times; settled first (numerics.initial_settling_s) \
+            3.5e-2 m/s after 8 s, 0.118 after 40 s: the shoreline creeps outward while it settles"]
 fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
     let (a, h0) = (4.0, 0.4);
     let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None);

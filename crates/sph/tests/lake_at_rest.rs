@@ -1,5 +1,5 @@
 //! A lake at rest must stay at rest: over a smooth bump (1D profile, 2D grid DEM) and next to a
-//! step in the bed (a known hard case: its energy asserted, its speed reported, not to 1e-3).
+//! step in the bed (settled before t = 0: `numerics.initial_settling_s`).
 
 mod common;
 use common::*;
@@ -88,41 +88,68 @@ fn lake_at_rest_over_the_steep_bump_2d_grid() {
 }
 
 /// A 0.5 m step at x = 0.5 under a 1 m surface (the profile needs increasing x: a 1 mm ramp),
-/// 5 mm spacing, 10 s: 40 crossings of the basin.
-fn lake_next_to_a_step() -> (f64, f64) {
+/// 10 s: 40 crossings of the basin. `settling_s`: `numerics.initial_settling_s`.
+fn lake_next_to_a_step(dx: f64, settling_s: Option<f64>) -> (f64, f64) {
     let xs = [0.0, 0.4995, 0.5005, 1.0];
     let zs = [0.0, 0.0, 0.5, 0.5];
-    let json = profile_json(&xs, &zs, 1.0, 0.005);
-    let energy_start = Simulation::from_scenario(&prepared(&json), &pool(2))
+    let mut json = profile_json(&xs, &zs, 1.0, dx);
+    if let Some(s) = settling_s {
+        json = json.replace(
+            r#""particle_spacing_m": "#,
+            &format!(r#""initial_settling_s": {s}, "particle_spacing_m": "#),
+        );
+    }
+    let start = Simulation::from_scenario(&prepared(&json), &pool(2)).unwrap();
+    // Settling happens before t = 0 and in a closed basin: the clock and the step count start
+    // at zero, and the volume is the initial water's, to round-off (the masses are fixed).
+    assert_eq!((start.time_s(), start.steps()), (0.0, 0));
+    let laid = Simulation::from_scenario(&prepared(&profile_json(&xs, &zs, 1.0, dx)), &pool(2))
         .unwrap()
-        .energy_j();
+        .volume_m3();
+    assert!(
+        (start.volume_m3() - laid).abs() <= 1e-12 * laid,
+        "settled volume {} against {laid} m³",
+        start.volume_m3()
+    );
+    let energy_start = start.energy_j();
     let (vmax, eta, sim) = watch(&json, 10.0, 20, 1.0);
     println!(
-        "lake next to a step 1D: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m, energy change {:.3e} J",
+        "lake next to a step 1D, {dx} m, settling {settling_s:?} s: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m, energy change {:.3e} J",
         sim.energy_j() - energy_start
     );
     (vmax, sim.energy_j() - energy_start)
 }
 
-/// A known hard case (the issue asks to report it): the SPH depth is smooth at the kernel's
-/// scale and cannot follow a step, so the forces balance it against the bed smoothed at that
-/// scale; what is left is the initial lattice's imbalance (d + b̃ off by a few cm at the two
-/// particles beside the step), which rings through the basin without decaying.
+/// The SPH depth is smooth at the kernel's scale and cannot follow a step, so the forces
+/// balance it against the bed smoothed at that scale (b̃). The lattice the water is laid on is
+/// not in balance with b̃ (d + b̃ off by about 2 cm at the two particles beside the step), and
+/// that imbalance rings through the basin without decaying: 3.2e-2 m/s at 5 mm, 5.4e-2 at
+/// 1 cm. Settled for 8 s first, the lake stays at rest: 7e-7 m/s at 5 mm (1.2e-6 at 1 cm).
 #[test]
-#[ignore = "known hard case, reported: max |v| 3.2e-2 m/s at 5 mm spacing, 5.4e-2 at 1 cm (goal 1e-3 m/s: needs an initial state in balance with the smoothed bed); 4.0e-2 at 2.5 mm; 0.89 m/s at 5 mm before the smoothed bed of cedb24d/993f06f/7f53121"]
 fn lake_at_rest_next_to_a_step_1d() {
-    let (vmax, ..) = lake_next_to_a_step();
+    let (vmax, energy_change) = lake_next_to_a_step(0.005, Some(8.0));
     assert!(vmax <= 1e-3, "max |v| {vmax}");
+    assert!(energy_change <= 1e-3, "energy rose by {energy_change} J");
 }
 
-/// The same lake must at least not feed on itself (at 5 mm; at 2.5 mm its energy still rises
-/// by 4.4 J, BENCHMARKS.md, session 9): before the smoothed bed its energy grew by
-/// 356 J in 10 s and its speed reached 0.89 m/s, 28 % of √(g h). Bounds: the energy not rising
-/// by more than 0.1 J (the kinetic energy of all its 750 kg moving at 0.016 m/s; reached: it
-/// falls by 2.8 J), the speed within 0.1 m/s (3 % of √(g h)).
+/// At 2.5 mm the 1 mm ramp is less than a spacing wide and the lake is not stable: its energy
+/// grows settled or not.
+#[test]
+#[ignore = "reached: max |v| 2.4e-2 m/s at 2.5 mm spacing settled for 8 s, its energy rising 7.1 J in 10 s (4.0e-2 and +4.4 J unsettled); 5 mm and 1 cm settle to 7e-7 and 1.2e-6 m/s"]
+fn lake_at_rest_next_to_a_step_1d_at_2_5_mm() {
+    let (vmax, energy_change) = lake_next_to_a_step(0.0025, Some(8.0));
+    assert!(vmax <= 1e-3, "max |v| {vmax}");
+    assert!(energy_change <= 1e-3, "energy rose by {energy_change} J");
+}
+
+/// Unsettled, the same lake must at least not feed on itself (at 5 mm): before the smoothed
+/// bed its energy grew by 356 J in 10 s and its speed reached 0.89 m/s, 28 % of √(g h).
+/// Bounds: the energy not rising by more than 0.1 J (the kinetic energy of all its 750 kg
+/// moving at 0.016 m/s; reached: it falls by 2.8 J), the speed within 0.1 m/s (3 % of √(g h);
+/// reached 3.2e-2).
 #[test]
 fn lake_at_rest_next_to_a_step_1d_does_not_gain_energy() {
-    let (vmax, energy_change) = lake_next_to_a_step();
+    let (vmax, energy_change) = lake_next_to_a_step(0.005, None);
     assert!(energy_change <= 0.1, "energy rose by {energy_change} J");
     assert!(vmax <= 0.1, "max |v| {vmax}");
 }
