@@ -524,7 +524,7 @@ impl OpenBoundaries {
     /// Volume that entered: what the rows carried in, and what an inflow's buffer holds (owed
     /// to the domain, less than a row).
     pub(crate) fn inflow_m3(&self) -> f64 {
-        self.list.iter().map(|o| o.inflow_m3).sum::<f64>() + self.held_m3()
+        self.list.iter().fold(0.0, |v, o| v + o.inflow_m3) + self.held_m3()
     }
 
     /// Per boundary, in the scenario's order: its type, the volume that entered through it
@@ -550,12 +550,12 @@ impl OpenBoundaries {
         self.list
             .iter()
             .filter(|o| matches!(o.kind, Kind::Inflow { .. }))
-            .map(|o| o.pending_m3)
-            .sum()
+            .fold(0.0, |v, o| v + o.pending_m3)
     }
 
+    /// (Folded from +0.0: an empty f64 `sum` is −0.0, which a closed domain's summary printed.)
     pub(crate) fn outflow_m3(&self) -> f64 {
-        self.list.iter().map(|o| o.outflow_m3).sum()
+        self.list.iter().fold(0.0, |v, o| v + o.outflow_m3)
     }
 
     /// The buffers beyond the inflow and level edges, out to `reach`. They complete the kernels

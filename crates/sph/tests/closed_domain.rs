@@ -144,6 +144,18 @@ fn closed_basin_conserves_volume_and_keeps_every_particle_inside() {
         out.summary.volume
     );
     assert_eq!(out.summary.particles_lost, 0);
+    // Nothing entered or left, and the files say 0, not -0.
+    let v = &out.summary.volume;
+    assert!(
+        v.inflow_m3 == 0.0 && v.inflow_m3.is_sign_positive(),
+        "inflow {}",
+        v.inflow_m3
+    );
+    assert!(
+        v.outflow_m3 == 0.0 && v.outflow_m3.is_sign_positive(),
+        "outflow {}",
+        v.outflow_m3
+    );
 }
 
 #[test]
