@@ -312,10 +312,7 @@ impl Simulation {
     /// heavier damping is not better: the lattice's rearrangement is a slow creep that
     /// overdamping slows further (BENCHMARKS.md, session 10).
     fn settle(&mut self, duration_s: f64, pool: &rayon::ThreadPool) -> Result<(), SolverError> {
-        let n = self.n;
-        if n == 0 {
-            return Ok(());
-        }
+        // (A closed domain without water was refused above, so there are particles.)
         let damping_per_s = SETTLING_DAMPING / duration_s;
         let first_dt = pool.install(|| self.stable_dt());
         while self.t < duration_s {
