@@ -70,3 +70,66 @@ fn m1_1d_100m() {
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }
+
+/// The 2D level edge where the water is deep against the spacing: M1 (CASES.md A, 5 m stage)
+/// in a 100 m wide copy of the channel at 25 m spacing, smoothing ratio 1.6 as the 2D M1 files
+/// set it, started on the semi-analytical profile in 1 km boxes. This is the fault of M1 2D at
+/// 10 m (Error d 2.57e-1, paper 4.86e-2) in 2 minutes instead of 1.7 hours. Bars: the 10 m
+/// row's (a fifth of the paper's Error d and vx).
+#[test]
+#[ignore = "reached (session 11): Error d 2.22e-1 at x = 7475 (bar 9.7e-3), Error vx 9.18e-2 (bar 2.0e-2): the water next to the level edge swings between 5.3 and 6.3 m over the 5 m stage and the backwater never settles. Once the particle lattice there breaks up (at smoothing ratios 1.2, 1.4 and 1.6 alike; at 1.6 even at rest in a closed basin, within 1000 s) the particle nearest each row slot keeps changing, and the buffer column that continues it jumps. A Lagrangian buffer (branch wip/lagrangian-level-edge) reaches Error d 2.5e-2 here but M2 2D 100 m 1.0e-1 (main 1.87e-2)"]
+fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
+    let case = floodsph_cases::paper::M1_2D;
+    let sa = reference_profile(&case);
+    let (width, spacing, q) = (100.0, 25.0, sa.q);
+    let boxes: Vec<String> = (0..10)
+        .map(|k| {
+            let d = sa.depth_at(1000.0 * k as f64 + 500.0);
+            format!(
+                r#"{{"box":[{},0,{},{width}],"depth":{d},"velocity":[{},0]}}"#,
+                1000 * k,
+                1000 * (k + 1),
+                q / d
+            )
+        })
+        .collect();
+    let gauges: Vec<String> = (0..200)
+        .flat_map(|k| {
+            [25.0, 75.0].map(|y| {
+                let x = 50.0 * k as f64 + 25.0;
+                format!(r#"{{"name":"x{x}_y{y}","x":{x},"y":{y}}}"#)
+            })
+        })
+        .collect();
+    let json = format!(
+        r#"{{"version":1,"dimensions":2,"duration_s":20000,
+        "terrain":{{"plane":{{"extent":[0,0,10000,{width}],"z0":10.0,"slope_x":-0.001}}}},
+        "manning":0.02,
+        "initial_water":[{}],
+        "boundaries":[{{"type":"inflow","segment":[[0,0],[0,{width}]],"discharge":[[0,{}]]}},
+                      {{"type":"level","segment":[[10000,0],[10000,{width}]],"level":[[0,5.0]]}}],
+        "gauges":[{}],
+        "output":{{"interval_s":200}},
+        "numerics":{{"particle_spacing_m":{spacing},"smoothing_ratio":1.6,
+                     "stop_when_steady":{{"tolerance":0.001,"window_s":2000}}}}}}"#,
+        boxes.join(","),
+        q * width,
+        gauges.join(",")
+    );
+    let scenario = floodsph_scenario::parse(&json).unwrap();
+    let prepared =
+        floodsph_scenario::prepare(&scenario, floodsph_scenario::FileAccess::Denied).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let out = floodsph_sph::run(&prepared, &pool, &mut floodsph_sph::NoObserver).unwrap();
+    let stations = stations_from_gauges(&prepared.scenario, &out.gauges);
+    let e = profile_errors(&stations, &sa, (0.0, case.length_m));
+    let paper = TABLE5[4];
+    eprintln!(
+        "M1 2D, 25 m, 100 m wide: {} at t = {} s; Error d {:.3e} at x = {}, Error vx {:.3e} at x = {}, Error vy {:.3e}; volume error {:.2e} %",
+        out.summary.status, out.summary.simulated_s, e.depth, e.at_x[0], e.vx, e.at_x[1], e.vy,
+        out.summary.volume.error_pct
+    );
+    assert_eq!(out.summary.particles_lost, 0);
+    assert!(e.depth <= paper.depth / 5.0, "Error d {:e}", e.depth);
+    assert!(e.vx <= paper.vx / 5.0, "Error vx {:e}", e.vx);
+}
