@@ -109,9 +109,28 @@ pub fn run(
     observer: &mut dyn Observer,
 ) -> Result<RunOutput, SolverError> {
     let started = Instant::now();
-    let mut sim = Simulation::from_scenario(prepared, pool)?;
+    let mut sim = Simulation::unsettled(prepared, pool)?;
     let scenario = &prepared.scenario;
     let duration = scenario.duration_s;
+    // The initial settling reports progress (at t = 0) and can be cancelled like the run.
+    let mut cancelled_settling = false;
+    if let Some(settling_s) = scenario.numerics.initial_settling_s {
+        let mut last_progress = Instant::now();
+        let flow = sim.settle(settling_s, pool, &mut |sim: &Simulation| {
+            if last_progress.elapsed().as_secs_f64() <= 0.2 {
+                return ControlFlow::Continue(());
+            }
+            last_progress = Instant::now();
+            observer.on_progress(&Progress {
+                simulated_s: 0.0,
+                duration_s: duration,
+                steps: 0,
+                particles: sim.particles(),
+                wall_s: started.elapsed().as_secs_f64(),
+            })
+        })?;
+        cancelled_settling = flow.is_break();
+    }
     let times = output_times(duration, prepared.output_interval_s);
     let mut gauges: Vec<GaugeSeries> = scenario
         .gauges
@@ -137,7 +156,16 @@ pub fn run(
     record(&sim, 0.0, observer, &mut gauges);
     let initial_volume = sim.volume_m3();
     let first_dt = sim.stable_dt();
-    let mut status = "completed";
+    let mut status = if cancelled_settling {
+        "cancelled"
+    } else {
+        "completed"
+    };
+    let times = if cancelled_settling {
+        &times[..1]
+    } else {
+        &times[..]
+    };
     let mut last_progress = Instant::now();
     let mut particle_steps = 0u64;
     let mut particles_max = sim.particles();
@@ -282,6 +310,16 @@ impl Simulation {
         prepared: &Prepared,
         pool: &rayon::ThreadPool,
     ) -> Result<Simulation, SolverError> {
+        let mut sim = Simulation::unsettled(prepared, pool)?;
+        if let Some(duration_s) = prepared.scenario.numerics.initial_settling_s {
+            // A watcher that never stops it.
+            let _ = sim.settle(duration_s, pool, &mut |_| ControlFlow::Continue(()))?;
+        }
+        Ok(sim)
+    }
+
+    /// As [`Simulation::from_scenario`], without the initial settling.
+    fn unsettled(prepared: &Prepared, pool: &rayon::ThreadPool) -> Result<Simulation, SolverError> {
         check_supported(prepared)?;
         let spacing = setup::choose_spacing(prepared)?;
         let params = setup::params(prepared, spacing);
@@ -296,11 +334,7 @@ impl Simulation {
                 "the initial water covers no part of the domain".into(),
             ));
         }
-        let mut sim = pool.install(|| Simulation::new(prepared, params, seed));
-        if let Some(duration_s) = prepared.scenario.numerics.initial_settling_s {
-            sim.settle(duration_s, pool)?;
-        }
-        Ok(sim)
+        Ok(pool.install(|| Simulation::new(prepared, params, seed)))
     }
 
     /// Let the initial water settle for `duration_s` before t = 0 (`numerics.initial_settling_s`,
@@ -311,7 +345,14 @@ impl Simulation {
     /// lake without decaying. The damping takes e^-20 off any motion over the settling time;
     /// heavier damping is not better: the lattice's rearrangement is a slow creep that
     /// overdamping slows further (BENCHMARKS.md, session 10).
-    fn settle(&mut self, duration_s: f64, pool: &rayon::ThreadPool) -> Result<(), SolverError> {
+    /// `watch` sees the state after every step; `Break` stops the settling where it is (the
+    /// caller then reports the run as cancelled).
+    fn settle(
+        &mut self,
+        duration_s: f64,
+        pool: &rayon::ThreadPool,
+        watch: &mut dyn FnMut(&Simulation) -> ControlFlow<()>,
+    ) -> Result<ControlFlow<()>, SolverError> {
         // (A closed domain without water was refused above, so there are particles.)
         let damping_per_s = SETTLING_DAMPING / duration_s;
         let first_dt = pool.install(|| self.stable_dt());
@@ -327,12 +368,21 @@ impl Simulation {
                         .into(),
                 });
             }
+            if watch(self).is_break() {
+                break;
+            }
         }
+        let flow = if self.t < duration_s {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        };
+        // Stopped early or not, the clock starts here.
         self.scale_velocities(0.0);
         self.t = 0.0;
         self.steps = 0;
         self.widened_steps = 0;
-        Ok(())
+        Ok(flow)
     }
 
     /// Step (at the stable time step) until exactly `t_s`.

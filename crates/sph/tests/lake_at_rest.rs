@@ -167,3 +167,32 @@ fn grid_terrain(f: impl Fn(f64, f64) -> f64) -> String {
         r#"{{ "grid": {{ "x0": 0, "y0": 0, "cell_size": {cs}, "ncols": {ncols}, "nrows": {nrows}, "z": {z:?} }} }}"#
     )
 }
+
+/// The initial settling can be cancelled, as the run can (a job's cancel lands during it): the
+/// observer sees progress at t = 0 while the water settles, and a `Break` then ends the run at
+/// once, `cancelled` at t = 0 with the t = 0 gauges only. (Settling 200 s at 1 cm spacing takes
+/// seconds; had the settling ignored the observer, the run would have broken off after t = 0.)
+#[test]
+fn initial_settling_can_be_cancelled() {
+    struct CancelAtFirstProgress {
+        seen: Vec<f64>,
+    }
+    impl floodsph_sph::Observer for CancelAtFirstProgress {
+        fn on_progress(&mut self, p: &floodsph_sph::Progress) -> std::ops::ControlFlow<()> {
+            self.seen.push(p.simulated_s);
+            std::ops::ControlFlow::Break(())
+        }
+    }
+    let xs = [0.0, 0.4995, 0.5005, 1.0];
+    let zs = [0.0, 0.0, 0.5, 0.5];
+    let json = profile_json(&xs, &zs, 1.0, 0.01).replace(
+        r#""particle_spacing_m": "#,
+        r#""initial_settling_s": 200, "particle_spacing_m": "#,
+    );
+    let mut observer = CancelAtFirstProgress { seen: Vec::new() };
+    let out = floodsph_sph::run(&prepared(&json), &pool(1), &mut observer).unwrap();
+    assert_eq!(observer.seen, vec![0.0], "progress seen");
+    assert_eq!(out.summary.status, "cancelled");
+    assert_eq!(out.summary.simulated_s, 0.0);
+    assert!(out.gauges.iter().all(|g| g.samples.len() == 1));
+}
