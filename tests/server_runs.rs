@@ -236,6 +236,25 @@ async fn a_running_job_is_cancelled() {
     srv.stop().await;
 }
 
+/// A job is cancelled while its water settles (`numerics.initial_settling_s`, before t = 0):
+/// settling for 1e6 s would take hours, and the cancel ends it at once.
+#[tokio::test]
+async fn a_job_is_cancelled_while_its_water_settles() {
+    let srv = TestServer::start().await;
+    let mut scenario = dam_break_1d("settling", 1.0, 0.1);
+    scenario["numerics"]["initial_settling_s"] = json!(1e6);
+    let id = srv.submit(&scenario).await;
+    srv.wait_status(&id, &["running"]).await;
+    let (status, body) = srv.post(&format!("/v1/jobs/{id}/cancel"), "").await;
+    assert_eq!(status, 202, "{body}");
+    let job = srv
+        .wait_status(&id, &["cancelled", "succeeded", "failed"])
+        .await;
+    assert_eq!(job["status"], "cancelled", "{job}");
+    assert_eq!(job["results_complete"], false);
+    srv.stop().await;
+}
+
 #[tokio::test]
 async fn graceful_shutdown_gives_a_running_job_back_and_it_completes_after_restart() {
     let srv = TestServer::start().await;
