@@ -102,6 +102,16 @@ pub enum SolverError {
     Diverged { t_s: f64, reason: String },
 }
 
+/// Whether the observer is due a progress report (a few times a second of wall time); if so
+/// the clock restarts.
+fn progress_due(last: &mut Instant) -> bool {
+    let due = last.elapsed().as_secs_f64() > 0.2;
+    if due {
+        *last = Instant::now();
+    }
+    due
+}
+
 /// Run a scenario to its end on `pool`.
 pub fn run(
     prepared: &Prepared,
@@ -117,10 +127,9 @@ pub fn run(
     if let Some(settling_s) = scenario.numerics.initial_settling_s {
         let mut last_progress = Instant::now();
         let flow = sim.settle(settling_s, pool, &mut |sim: &Simulation| {
-            if last_progress.elapsed().as_secs_f64() <= 0.2 {
+            if !progress_due(&mut last_progress) {
                 return ControlFlow::Continue(());
             }
-            last_progress = Instant::now();
             observer.on_progress(&Progress {
                 simulated_s: 0.0,
                 duration_s: duration,
@@ -194,8 +203,7 @@ pub fn run(
                     reason: "a particle's state is not finite".into(),
                 });
             }
-            if last_progress.elapsed().as_secs_f64() > 0.2 {
-                last_progress = Instant::now();
+            if progress_due(&mut last_progress) {
                 let progress = Progress {
                     simulated_s: sim.t,
                     duration_s: duration,
@@ -361,16 +369,17 @@ impl Simulation {
             self.step_towards(duration_s, first_dt, pool)?;
             let keep = (-damping_per_s * (self.t - t0)).exp();
             self.scale_velocities(keep);
-            if self.has_invalid_state() {
-                return Err(SolverError::Diverged {
-                    t_s: self.t - duration_s,
-                    reason: "a particle's state is not finite while the initial water settled"
-                        .into(),
-                });
+            // Checked every 64 steps, as in `run`, and once settled: a full scan per step
+            // costs as much as the damping.
+            if self.steps.is_multiple_of(64) && self.has_invalid_state() {
+                return Err(self.diverged_while_settling(duration_s));
             }
             if watch(self).is_break() {
                 break;
             }
+        }
+        if self.has_invalid_state() {
+            return Err(self.diverged_while_settling(duration_s));
         }
         let flow = if self.t < duration_s {
             ControlFlow::Break(())
@@ -383,6 +392,13 @@ impl Simulation {
         self.steps = 0;
         self.widened_steps = 0;
         Ok(flow)
+    }
+
+    fn diverged_while_settling(&self, duration_s: f64) -> SolverError {
+        SolverError::Diverged {
+            t_s: self.t - duration_s,
+            reason: "a particle's state is not finite while the initial water settled".into(),
+        }
     }
 
     /// Step (at the stable time step) until exactly `t_s`.
