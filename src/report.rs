@@ -8,13 +8,15 @@
 use anyhow::Context;
 use floodsph_cases::channel_fv;
 use floodsph_cases::ea::{self, TEST2_POINT_BED_M, TEST3_TROUGH_BED_M};
-use floodsph_cases::metrics::stations_from_gauges;
+use floodsph_cases::metrics::{self, stations_from_gauges};
 use floodsph_cases::paper::{self, GvfCase, TABLE5};
 use floodsph_cases::waves::{
     loop_width_m, peak, rating_curve, ATTENUATION, ATTENUATION_CHANNEL, TRANSLATION,
     TRANSLATION_CHANNEL,
 };
-use floodsph_cases::{inflow_volume_m3, load_scenario, profile_errors, reference_profile};
+use floodsph_cases::{
+    inflow_volume_m3, load_scenario, profile_errors, reference_profile, ProfileErrors,
+};
 use floodsph_scenario::Prepared;
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -61,9 +63,18 @@ struct RunRecord {
     load_average_before: String,
     load_average_after: String,
     summary: floodsph_results::Summary,
-    /// The gauges' series; for the steady profiles (whose rows and plots read the last output
-    /// only) the last sample of each.
+    /// The gauges' series; for the steady profiles (whose rows read the outputs of the last
+    /// quarter of the run, `metrics::LAST_PART`, and whose plots the last) those samples.
     gauges: Vec<floodsph_results::GaugeSeries>,
+}
+
+/// The samples of a gauge in the last [`metrics::LAST_PART`] of its run (and at least its last).
+fn last_part(samples: &[floodsph_results::GaugeSample]) -> Vec<floodsph_results::GaugeSample> {
+    let Some(last) = samples.last() else {
+        return Vec::new();
+    };
+    let from = (1.0 - metrics::LAST_PART) * last.t;
+    samples.iter().filter(|s| s.t >= from).copied().collect()
 }
 
 /// The record of a case in the folder of records.
@@ -260,7 +271,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
                             .map(|g| floodsph_results::GaugeSeries {
                                 name: g.name.clone(),
                                 kind: g.kind,
-                                samples: g.samples.last().copied().into_iter().collect(),
+                                samples: last_part(&g.samples),
                             })
                             .collect()
                     } else {
@@ -356,13 +367,21 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
          or 50 m (Δx 10 m) on 3 or 5 lines across), against the RK4 integration of \
          dd/dx = (S0 − Sf)/(1 − Fr²) from the downstream depth, at the run's last output. \
          Error d = max |d − d_sa|/d_sa, Error vx = max |vx − vx_sa|/√(g d_sa), \
-         Error vy = max |vy|/√(g d_sa).\n"
+         Error vy = max |vy|/√(g d_sa). A run that does not become steady (status `completed`, \
+         not `steady`) keeps moving: M2's last stations before its near-critical control swing \
+         as each particle leaves, and one output can fall anywhere in a swing. The columns \
+         \"last quarter\" give the median and the maximum of the same errors over every output \
+         in the last quarter of the simulated time (from the run's record; \"–\" for a record \
+         that kept the last output only).\n"
     )?;
     writeln!(
         md,
-        "| case | Error d ours | paper | Error vx ours | paper | Error vy ours | paper | where (x of max d, vx) | status | simulated (s) | wall (s) | volume error (%) |"
+        "| case | Error d ours | last quarter: median, max | paper | Error vx ours | last quarter: median, max | paper | Error vy ours | paper | where (x of max d, vx) | status | simulated (s) | wall (s) | volume error (%) |"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+    writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    )?;
     let mut gvf_figs = vec![];
     for (file, case, row, quick_case) in GVF_CASES {
         let t5 = TABLE5[row];
@@ -370,7 +389,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
         if !wanted(file, quick_case) {
             writeln!(
                 md,
-                "| {} | not run | {:.2e} | | {:.2e} | | {paper_vy} | | | | | |",
+                "| {} | not run | | {:.2e} | | | {:.2e} | | {paper_vy} | | | | | |",
                 t5.label, t5.depth, t5.vx
             )?;
             continue;
@@ -381,6 +400,21 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
                 let sa = reference_profile(&case);
                 let stations = stations_from_gauges(&p.scenario, &o.gauges);
                 let e = profile_errors(&stations, &sa, (0.0, case.length_m));
+                let over = metrics::errors_over_the_last_part(
+                    &p.scenario,
+                    &o.gauges,
+                    &sa,
+                    (0.0, case.length_m),
+                );
+                let spread = |pick: fn(&ProfileErrors) -> f64| {
+                    if over.len() < 2 {
+                        return "–".to_string();
+                    }
+                    let (median, max) =
+                        metrics::median_and_max(&over.iter().map(pick).collect::<Vec<_>>());
+                    format!("{median:.2e}, {max:.2e} ({} outputs)", over.len())
+                };
+                let (spread_d, spread_vx) = (spread(|e| e.depth), spread(|e| e.vx));
                 let s = &o.summary;
                 let vy = if case.dimensions == 1 {
                     "–".to_string()
@@ -389,7 +423,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
                 };
                 writeln!(
                     md,
-                    "| {} | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {vy} | {paper_vy} | {:.0} m, {:.0} m | {} | {} | {:.1} | {:.1e} |",
+                    "| {} | {:.2e} | {spread_d} | {:.2e} | {:.2e} | {spread_vx} | {:.2e} | {vy} | {paper_vy} | {:.0} m, {:.0} m | {} | {} | {:.1} | {:.1e} |",
                     t5.label, e.depth, t5.depth, e.vx, t5.vx, e.at_x[0], e.at_x[1], s.status, s.simulated_s, s.wall_s, s.volume.error_pct
                 )?;
                 let name = file.trim_end_matches(".json");
@@ -419,7 +453,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
                 let e = r.result.as_ref().err().cloned().unwrap_or_default();
                 writeln!(
                     md,
-                    "| {} | failed: {e} | {:.2e} | | {:.2e} | | {paper_vy} | | | | | |",
+                    "| {} | failed: {e} | | {:.2e} | | | {:.2e} | | {paper_vy} | | | | | |",
                     t5.label, t5.depth, t5.vx
                 )?;
             }

@@ -93,6 +93,56 @@ pub fn stations_from_gauges_at(
         .collect()
 }
 
+/// The fraction of a run's simulated time, at its end, over which [`errors_over_the_last_part`]
+/// looks: a run that does not settle to a steady state (M2 at a near-critical control, where
+/// the particles' passage out of the domain makes the last stations' depth swing) is judged
+/// by the spread of its errors there, not by one output that may fall anywhere in a swing.
+pub const LAST_PART: f64 = 0.25;
+
+/// The errors of [`profile_errors`] at every output in the last [`LAST_PART`] of the run
+/// (outputs at t >= (1 − LAST_PART) x the last output's t; at least the last output).
+pub fn errors_over_the_last_part(
+    scenario: &Scenario,
+    gauges: &[GaugeSeries],
+    sa: &GvfProfile,
+    window: (f64, f64),
+) -> Vec<ProfileErrors> {
+    let Some(times) = gauges
+        .iter()
+        .zip(&scenario.gauges)
+        .find(|(_, g)| g.segment.is_none())
+        .map(|(s, _)| s.samples.iter().map(|x| x.t).collect::<Vec<f64>>())
+    else {
+        return Vec::new();
+    };
+    let Some(&last) = times.last() else {
+        return Vec::new();
+    };
+    let from = (1.0 - LAST_PART) * last;
+    times
+        .iter()
+        .enumerate()
+        .filter(|(_, &t)| t >= from)
+        .map(|(k, _)| profile_errors(&stations_from_gauges_at(scenario, gauges, k), sa, window))
+        .collect()
+}
+
+/// Median and maximum of a list (NaN-free; (NaN, NaN) if empty).
+pub fn median_and_max(values: &[f64]) -> (f64, f64) {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let k = v.len();
+    if k == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let median = if k % 2 == 1 {
+        v[k / 2]
+    } else {
+        0.5 * (v[k / 2 - 1] + v[k / 2])
+    };
+    (median, v[k - 1])
+}
+
 /// Every fluid particle as a station (the paper's errors are over the particles).
 pub fn stations_from_particles(particles: &[ParticleState]) -> Vec<Station> {
     particles
