@@ -181,7 +181,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m1_1d",
         title: "M1 profile, 1D (scenarios/paper_m1_1d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges",
+        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m1_1d_error),
         scenario: m1_1d_scenario,
@@ -193,7 +193,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m2_1d",
         title: "M2 profile, 1D (scenarios/paper_m2_1d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges",
+        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m2_1d_error),
         scenario: m2_1d_scenario,
@@ -205,7 +205,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m1_2d",
         title: "M1 profile, 2D, 400 m wide (scenarios/paper_m1_2d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges",
+        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m1_2d_error),
         scenario: m1_2d_scenario,
@@ -217,7 +217,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m2_2d",
         title: "M2 profile, 2D, 400 m wide (scenarios/paper_m2_2d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges",
+        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m2_2d_error),
         scenario: m2_2d_scenario,
@@ -557,10 +557,13 @@ fn bump_jump_error(s: &Scenario, g: &[GaugeSeries]) -> f64 {
     bump_error(BUMP_JUMP, s, g)
 }
 
+/// The median over the last quarter's outputs: M2 never becomes steady (its last stations swing
+/// as particles leave at the control), and one output may fall anywhere in a swing.
 fn gvf_error(case: &floodsph_cases::paper::GvfCase, s: &Scenario, g: &[GaugeSeries]) -> f64 {
+    use floodsph_cases::metrics::{errors_over_the_last_part, median_and_max};
     let sa = floodsph_cases::reference_profile(case);
-    let stations = floodsph_cases::metrics::stations_from_gauges(s, g);
-    floodsph_cases::profile_errors(&stations, &sa, (0.0, case.length_m)).depth
+    let over = errors_over_the_last_part(s, g, &sa, (0.0, case.length_m));
+    median_and_max(&over.iter().map(|e| e.depth).collect::<Vec<_>>()).0
 }
 
 fn m1_1d_scenario(dx: f64, dir: &Path) -> anyhow::Result<Value> {

@@ -1,8 +1,10 @@
 //! CASES.md A at 1D, 100 m spacing: the steady M1 and M2 profiles against the semi-analytical
-//! solution. Bars: each Table 5 error at most a fifth of the paper's; the inflow lets in ∫Q dt
-//! within 0.01 %; the volume balance closes within 0.01 %.
+//! solution. Bars: each Table 5 error at most a fifth of the paper's, at every output of the
+//! last quarter of the run (a run that does not settle is not judged by one output that falls
+//! where its swing is small); the inflow lets in ∫Q dt within 0.01 %; the volume balance closes
+//! within 0.01 %.
 
-use floodsph_cases::metrics::stations_from_gauges;
+use floodsph_cases::metrics::{errors_over_the_last_part, median_and_max, stations_from_gauges};
 use floodsph_cases::paper::{GvfCase, M1_1D, M2_1D, TABLE5};
 use floodsph_cases::{
     inflow_volume_m3, load_scenario, profile_errors, reference_profile, scenarios_dir,
@@ -16,6 +18,12 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     let stations = stations_from_gauges(&prepared.scenario, &out.gauges);
     let sa = reference_profile(&case);
     let e = profile_errors(&stations, &sa, (0.0, case.length_m));
+    let over =
+        errors_over_the_last_part(&prepared.scenario, &out.gauges, &sa, (0.0, case.length_m));
+    let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
+    let vx: Vec<f64> = over.iter().map(|e| e.vx).collect();
+    let ((depth_median, depth_max), (vx_median, vx_max)) =
+        (median_and_max(&depth), median_and_max(&vx));
     let paper = TABLE5[table5_row];
     let expected_inflow = inflow_volume_m3(&prepared.scenario, s.simulated_s);
     // The inflow boundary's own volume (the level boundary downstream may let water in too).
@@ -32,16 +40,25 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
         s.status, s.simulated_s, s.steps, e.depth, paper.depth, e.at_x[0], e.vx, paper.vx, e.at_x[1],
         inflow_m3, expected_inflow, inflow_err, s.volume.error_pct
     );
+    eprintln!(
+        "  over the {} outputs of the last quarter: Error d median {depth_median:.3e}, max {depth_max:.3e}; Error vx median {vx_median:.3e}, max {vx_max:.3e}",
+        over.len()
+    );
     assert_eq!(e.stations, stations.len());
     assert!(
-        e.depth <= paper.depth / 5.0,
-        "Error d {:e} > {:e}",
+        over.len() >= 10,
+        "{} outputs in the last quarter",
+        over.len()
+    );
+    assert!(
+        depth_max <= paper.depth / 5.0,
+        "Error d up to {depth_max:e} (last output {:e}) > {:e}",
         e.depth,
         paper.depth / 5.0
     );
     assert!(
-        e.vx <= paper.vx / 5.0,
-        "Error vx {:e} > {:e}",
+        vx_max <= paper.vx / 5.0,
+        "Error vx up to {vx_max:e} (last output {:e}) > {:e}",
         e.vx,
         paper.vx / 5.0
     );
@@ -57,7 +74,8 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     assert_eq!(s.particles_lost, 0);
 }
 
-/// Reached: Error d 2.70e-3 at x = 5650 (bar 2.84e-3), Error vx 6.7e-4 at x = 5050 (bar 8.7e-4).
+/// Reached: Error d 2.70e-3 at x = 5650 (bar 2.84e-3), Error vx 6.7e-4 at x = 5050 (bar 8.7e-4);
+/// over the last quarter's 51 outputs at most 2.73e-3 and 6.7e-4.
 /// Before the level buffer was spaced at each point's own depth and by the lattice sum: 1.90e-2
 /// and 5.21e-3; what is left is mostly the gauges' reading of a lattice passing them (±0.15 %).
 #[test]
@@ -66,7 +84,7 @@ fn m1_1d_100m() {
 }
 
 #[test]
-#[ignore = "reached (session 5): Error d 2.74e-2 at x = 16550 vs bar 1.16e-2 (paper 5.8e-2) and Error vx 1.87e-2 at x = 16350 vs bar 4.9e-3 (paper 2.45e-2), the last stations before the 1 m control, where the drawdown is steepest and a kernel of about 120 m smooths it; was 8.0e-2 with one buffer spacing for all points; inflow and balance pass"]
+#[ignore = "reached (session 12, over the 51 outputs of the last quarter): Error d median 4.57e-2, max 1.62e-1 (bar 1.16e-2, paper 5.8e-2), Error vx median 2.41e-2, max 5.12e-2 (bar 4.9e-3, paper 2.45e-2); the last output alone gives 2.74e-2 and 1.87e-2, the figures quoted until session 11. The run never becomes steady: at the 1 m control (Froude 0.8) the particles, 175 m apart there, leave one every 110 s, and the last station's depth rises from 1.35 to 1.70 m (profile 1.61) between two exits and drops at each, as the level buffer's column moves out behind the next particle; inflow and balance pass"]
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }
