@@ -200,3 +200,48 @@ fn wave_channel_reference_holds_uniform_flow_and_converges() {
     println!("attenuation reference: peak {a0:.1} at 500 m, {a1:.1} at 14.5 km (10 m cells)");
     assert!(a1 < 0.6 * a0, "attenuation peak {a0} -> {a1}");
 }
+
+#[test]
+fn errors_over_the_last_quarter_of_a_run() {
+    use crate::metrics::{errors_over_the_last_part, median_and_max};
+    use floodsph_results::{GaugeKind, GaugeSample, GaugeSeries};
+    assert_eq!(median_and_max(&[3.0, 1.0, 2.0]), (2.0, 3.0));
+    assert_eq!(median_and_max(&[4.0, 1.0, 2.0, 3.0]), (2.5, 4.0));
+    assert!(median_and_max(&[]).0.is_nan());
+    // Two point gauges on the M1 1D channel, outputs every 100 s to 1000 s; the depth reads the
+    // profile times (1 + t / 1e5): the last quarter is t = 800, 900 and 1000 s.
+    let case = crate::paper::M1_1D;
+    let sa = crate::reference_profile(&case);
+    let json = r#"{"version":1,"dimensions":1,"duration_s":1000,
+        "terrain":{"plane":{"extent":[0,10000],"z0":10,"slope_x":-0.001}},"manning":0.02,
+        "gauges":[{"name":"a","x":2000},{"name":"b","x":8000}]}"#;
+    let scenario = floodsph_scenario::parse(json).unwrap();
+    let gauges: Vec<GaugeSeries> = [2000.0, 8000.0]
+        .iter()
+        .zip(["a", "b"])
+        .map(|(&x, name)| GaugeSeries {
+            name: name.into(),
+            kind: GaugeKind::Point,
+            samples: (0..=10)
+                .map(|k| {
+                    let t = 100.0 * k as f64;
+                    let depth = sa.depth_at(x) * (1.0 + t / 1e5);
+                    GaugeSample {
+                        t,
+                        depth: Some(depth),
+                        level: None,
+                        vx: Some(case.q / depth),
+                        vy: None,
+                        discharge: None,
+                    }
+                })
+                .collect(),
+        })
+        .collect();
+    let over = errors_over_the_last_part(&scenario, &gauges, &sa, (0.0, case.length_m));
+    let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
+    assert_eq!(depth.len(), 3);
+    for (e, t) in depth.iter().zip([800.0, 900.0, 1000.0]) {
+        assert!((e - t / 1e5).abs() < 1e-12, "{e} at {t}");
+    }
+}
