@@ -128,6 +128,9 @@ pub struct Simulation {
     warm_density: Vec<f64>,
     /// Steps whose density pass was redone with wide lists.
     pub(crate) widened_steps: u64,
+    /// Whether the lists hold only the force pairs, as the gradient pass leaves them (MUSCL);
+    /// the force pass then tests no pair.
+    lists_pruned: bool,
     /// Bed elevation under each point (a ghost carries its source's, so the mirrored surface is
     /// level with the real one).
     pub(crate) bed_z: Vec<f64>,
@@ -243,6 +246,7 @@ impl Simulation {
             wide_search_steps: 0,
             warm_density: Vec::new(),
             widened_steps: 0,
+            lists_pruned: false,
             bed_z: vec![0.0; n],
             bed_under: vec![BedSample::default(); n],
             force_bed: Vec::new(),
@@ -542,6 +546,7 @@ impl Simulation {
         self.cells.set_query_radius(&self.list_radius);
         self.lists
             .build(&self.cells, &self.x, &self.y, &self.list_radius, n);
+        self.lists_pruned = false;
         self.wide_search_steps = WIDE_SEARCH_STEPS;
         self.widened_steps += 1;
     }
@@ -671,6 +676,7 @@ impl Simulation {
         }
         self.lists
             .build(&self.cells, &self.x, &self.y, &self.list_radius, n);
+        self.lists_pruned = false;
     }
 
     /// Every per-point array that holds ghosts after the fluid particles during a step.
@@ -1251,6 +1257,7 @@ impl Simulation {
                     };
                 }
             });
+        self.lists_pruned = true;
         let (fluid, ghosts) = self.velocity_gradient.split_at_mut(n);
         let (sources, mirrors) = (&self.ghost_source, &self.ghost_mirror);
         // Only the mirrored ghosts: reservoir and outfall points after them keep a zero gradient.
@@ -1290,7 +1297,10 @@ impl Simulation {
         let out = (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]);
         // One pair loop per stabilisation, so the choice is not re-read for every pair.
         match self.params.stabilization {
-            Stabilization::LaxFriedrichsMuscl => inputs.run::<true>(out),
+            Stabilization::LaxFriedrichsMuscl => {
+                assert!(self.lists_pruned, "the force pass reads the pruned lists");
+                inputs.run::<true>(out)
+            }
             Stabilization::ArtificialViscosity => inputs.run::<false>(out),
         }
     }
@@ -1524,7 +1534,8 @@ impl ForceInputs<'_> {
             let nb = &points[j as usize];
             let r = distance[k];
             let hj = nb.h;
-            if r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj) {
+            // The gradient pass pruned the MUSCL lists to these pairs already.
+            if !MUSCL && (r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj)) {
                 continue;
             }
             let (dx, dy) = (pair_dx[k], pair_dy[k]);
