@@ -95,7 +95,7 @@ fn m2_1d_100m() {
 /// 10 m (Error d 2.57e-1, paper 4.86e-2) in 2 minutes instead of 1.7 hours. Bars: the 10 m
 /// row's (a fifth of the paper's Error d and vx).
 #[test]
-#[ignore = "reached (session 11): Error d 2.22e-1 at x = 7475 (bar 9.7e-3), Error vx 9.18e-2 (bar 2.0e-2): the water next to the level edge swings between 5.3 and 6.3 m over the 5 m stage and the backwater never settles. Once the particle lattice there breaks up (at smoothing ratios 1.2, 1.4 and 1.6 alike; at 1.6 even at rest in a closed basin, within 1000 s) the buffer's columns, on the row slots' centre lines, no longer continue the water they stand behind (keeping their first points from jumping does not help: 2.06e-1). A Lagrangian buffer (branch wip/lagrangian-level-edge) reaches Error d 2.5e-2 here but M2 2D 100 m 1.0e-1 (main 1.87e-2)"]
+#[ignore = "reached (session 11): Error d 2.22e-1 at x = 7475 (bar 9.7e-3), Error vx 9.18e-2 (bar 2.0e-2): the water next to the level edge swings between 5.3 and 6.3 m over the 5 m stage and the backwater never settles. Once the particle lattice there breaks up (at smoothing ratios 1.2, 1.4 and 1.6 alike; at 1.6 even at rest in a closed basin, within 1000 s) the buffer's columns, on the row slots' centre lines, no longer continue the water they stand behind (keeping their first points from jumping does not help: 2.06e-1). A Lagrangian buffer (branch wip/lagrangian-level-edge) reaches Error d 2.5e-2 here and 1.24e-2 on M1 2D at 10 m itself (median 1.34e-2 over the last quarter; main 2.57e-1), but M2 2D 100 m 1.2e-1 (main 2.5e-2)"]
 fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
     let case = floodsph_cases::paper::M1_2D;
     let sa = reference_profile(&case);
