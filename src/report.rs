@@ -73,7 +73,7 @@ fn last_part(samples: &[floodsph_results::GaugeSample]) -> Vec<floodsph_results:
     let Some(last) = samples.last() else {
         return Vec::new();
     };
-    let from = (1.0 - metrics::LAST_PART) * last.t;
+    let from = metrics::last_part_from(last.t);
     samples.iter().filter(|s| s.t >= from).copied().collect()
 }
 

@@ -16,6 +16,7 @@ use super::metrics::{
 use anyhow::{bail, Context};
 use floodsph_cases::bump::{self, BumpFlow};
 use floodsph_cases::dam_break::{ritter_depth, stoker, stoker_bore};
+use floodsph_cases::metrics::median;
 use floodsph_cases::GRAVITY;
 use floodsph_results::GaugeSeries;
 use floodsph_scenario::Scenario;
@@ -181,7 +182,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m1_1d",
         title: "M1 profile, 1D (scenarios/paper_m1_1d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
+        metric: GVF_METRIC,
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m1_1d_error),
         scenario: m1_1d_scenario,
@@ -193,7 +194,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m2_1d",
         title: "M2 profile, 1D (scenarios/paper_m2_1d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
+        metric: GVF_METRIC,
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m2_1d_error),
         scenario: m2_1d_scenario,
@@ -205,7 +206,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m1_2d",
         title: "M1 profile, 2D, 400 m wide (scenarios/paper_m1_2d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
+        metric: GVF_METRIC,
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m1_2d_error),
         scenario: m1_2d_scenario,
@@ -217,7 +218,7 @@ const CASES: &[Case] = &[
     Case {
         name: "m2_2d",
         title: "M2 profile, 2D, 400 m wide (scenarios/paper_m2_2d_100m.json)",
-        metric: "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run",
+        metric: GVF_METRIC,
         reference_text: "the semi-analytical GVF profile (RK4), crates/cases",
         reference: Reference::Exact(m2_2d_error),
         scenario: m2_2d_scenario,
@@ -557,13 +558,15 @@ fn bump_jump_error(s: &Scenario, g: &[GaugeSeries]) -> f64 {
     bump_error(BUMP_JUMP, s, g)
 }
 
+const GVF_METRIC: &str = "Table 5's Error d = max |d − d_sa| / d_sa at the gauges, median over the outputs of the last quarter of the run";
+
 /// The median over the last quarter's outputs: M2 never becomes steady (its last stations swing
 /// as particles leave at the control), and one output may fall anywhere in a swing.
 fn gvf_error(case: &floodsph_cases::paper::GvfCase, s: &Scenario, g: &[GaugeSeries]) -> f64 {
-    use floodsph_cases::metrics::{errors_over_the_last_part, median_and_max};
+    use floodsph_cases::metrics::errors_over_the_last_part;
     let sa = floodsph_cases::reference_profile(case);
     let over = errors_over_the_last_part(s, g, &sa, (0.0, case.length_m));
-    median_and_max(&over.iter().map(|e| e.depth).collect::<Vec<_>>()).0
+    median(&over.iter().map(|e| e.depth).collect::<Vec<_>>())
 }
 
 fn m1_1d_scenario(dx: f64, dir: &Path) -> anyhow::Result<Value> {
@@ -803,8 +806,8 @@ fn sweep(
                             cpus.push(again.cpu_s);
                         }
                     }
-                    m.wall_s = median(&mut walls);
-                    m.cpu_s = median(&mut cpus);
+                    m.wall_s = median(&walls);
+                    m.cpu_s = median(&cpus);
                     m.particle_steps_per_s *= walls[0] / m.wall_s.max(1e-12);
                 }
                 first
@@ -854,16 +857,6 @@ struct CaseResult<'a> {
     spacings: Vec<f64>,
     current: Vec<RunResult>,
     baseline: Option<Vec<RunResult>>,
-}
-
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let k = values.len();
-    if k % 2 == 1 {
-        values[k / 2]
-    } else {
-        0.5 * (values[k / 2 - 1] + values[k / 2])
-    }
 }
 
 /// (error, cost) of every run with an error; the cost is the wall time, or with `cpu` the CPU

@@ -8,6 +8,7 @@
 //! Run it alone on the machine: other processes share the cores.
 
 use anyhow::Context;
+use floodsph_cases::metrics::median;
 use floodsph_scenario::{prepare, FileAccess};
 use floodsph_sph::Simulation;
 use std::time::Instant;
@@ -63,16 +64,6 @@ fn process_cpu_s() -> Option<f64> {
 /// Reset the peak resident set to the current one (Linux 4.0 and later); false if refused.
 fn reset_peak_rss() -> bool {
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
-}
-
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    let k = values.len();
-    if k % 2 == 1 {
-        values[k / 2]
-    } else {
-        0.5 * (values[k / 2 - 1] + values[k / 2])
-    }
 }
 
 struct Row {
@@ -157,10 +148,10 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
                 threads: t,
                 particles: n,
                 steps,
-                median_s: median(&mut walls),
+                median_s: median(&walls),
                 min_s,
                 max_s,
-                cpu_ns: (cpus.len() == walls.len()).then(|| median(&mut cpus)),
+                cpu_ns: (cpus.len() == walls.len()).then(|| median(&cpus)),
                 bytes_per_particle: bytes,
             };
             println!(

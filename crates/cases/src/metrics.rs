@@ -99,8 +99,13 @@ pub fn stations_from_gauges_at(
 /// by the spread of its errors there, not by one output that may fall anywhere in a swing.
 pub const LAST_PART: f64 = 0.25;
 
+/// Where the last [`LAST_PART`] of a run whose last output is at `last_t` begins.
+pub fn last_part_from(last_t: f64) -> f64 {
+    (1.0 - LAST_PART) * last_t
+}
+
 /// The errors of [`profile_errors`] at every output in the last [`LAST_PART`] of the run
-/// (outputs at t >= (1 − LAST_PART) x the last output's t; at least the last output).
+/// (outputs at t >= [`last_part_from`] the last output's t; at least the last output).
 pub fn errors_over_the_last_part(
     scenario: &Scenario,
     gauges: &[GaugeSeries],
@@ -118,7 +123,7 @@ pub fn errors_over_the_last_part(
     let Some(&last) = times.last() else {
         return Vec::new();
     };
-    let from = (1.0 - LAST_PART) * last;
+    let from = last_part_from(last);
     times
         .iter()
         .enumerate()
@@ -127,20 +132,24 @@ pub fn errors_over_the_last_part(
         .collect()
 }
 
-/// Median and maximum of a list (NaN-free; (NaN, NaN) if empty).
-pub fn median_and_max(values: &[f64]) -> (f64, f64) {
+/// The median of a list (NaN-free; NaN if empty).
+pub fn median(values: &[f64]) -> f64 {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     let k = v.len();
     if k == 0 {
-        return (f64::NAN, f64::NAN);
-    }
-    let median = if k % 2 == 1 {
+        f64::NAN
+    } else if k % 2 == 1 {
         v[k / 2]
     } else {
         0.5 * (v[k / 2 - 1] + v[k / 2])
-    };
-    (median, v[k - 1])
+    }
+}
+
+/// Median and maximum of a list (NaN-free; (NaN, NaN) if empty).
+pub fn median_and_max(values: &[f64]) -> (f64, f64) {
+    let max = values.iter().copied().fold(f64::NAN, f64::max);
+    (median(values), max)
 }
 
 /// Every fluid particle as a station (the paper's errors are over the particles).

@@ -364,6 +364,7 @@ impl Simulation {
         // (A closed domain without water was refused above, so there are particles.)
         let damping_per_s = SETTLING_DAMPING / duration_s;
         let first_dt = pool.install(|| self.stable_dt());
+        let mut flow = ControlFlow::Continue(());
         while self.t < duration_s {
             let t0 = self.t;
             self.step_towards(duration_s, first_dt, pool)?;
@@ -375,17 +376,13 @@ impl Simulation {
                 return Err(self.diverged_while_settling(duration_s));
             }
             if watch(self).is_break() {
+                flow = ControlFlow::Break(());
                 break;
             }
         }
         if self.has_invalid_state() {
             return Err(self.diverged_while_settling(duration_s));
         }
-        let flow = if self.t < duration_s {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        };
         // Stopped early or not, the clock starts here.
         self.scale_velocities(0.0);
         self.t = 0.0;
