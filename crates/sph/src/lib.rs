@@ -58,8 +58,9 @@ impl std::fmt::Display for Progress {
     }
 }
 
-/// Receives results while a run goes. Called on the thread that called [`run`].
-pub trait Observer {
+/// Receives results while a run goes. Called on one of the run's pool threads (the whole run
+/// loop executes inside the pool, see [`run`]), hence `Send`.
+pub trait Observer: Send {
     /// At every output time (t = 0, interval, ..., duration): one sample per gauge, in the
     /// scenario's order.
     fn on_output(&mut self, _t: f64, _samples: &[GaugeSample]) {}
@@ -114,6 +115,17 @@ fn progress_due(last: &mut Instant) -> bool {
 
 /// Run a scenario to its end on `pool`.
 pub fn run(
+    prepared: &Prepared,
+    pool: &rayon::ThreadPool,
+    observer: &mut dyn Observer,
+) -> Result<RunOutput, SolverError> {
+    // The whole loop runs on a pool thread: every pass's `install` is then a plain call, not a
+    // hand-over between threads and back (two futex wake-ups each, a few times a step), which
+    // cost small scenes several percent of their wall time.
+    pool.install(|| run_in_pool(prepared, pool, observer))
+}
+
+fn run_in_pool(
     prepared: &Prepared,
     pool: &rayon::ThreadPool,
     observer: &mut dyn Observer,
