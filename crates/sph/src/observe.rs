@@ -342,14 +342,15 @@ impl ExtentGrids {
         if ncols == 0 || nrows == 0 || g.values.len() != ncols * nrows {
             return;
         }
+        if self.one_d {
+            self.update_1d(sim);
+            return;
+        }
         let points = sim.x.len();
         let bands = nrows.div_ceil(self.band_rows);
-        let (band_rows, one_d) = (self.band_rows, self.one_d);
+        let band_rows = self.band_rows;
         // Storage rows (0 = northernmost) whose cell centres are within `r` of `y`.
         let rows_of = |y: f64, r: f64| {
-            if one_d {
-                return Some((0, 0));
-            }
             let (lo, hi) = centres_within(y, r, gy0, cs, nrows)?;
             Some((nrows - 1 - hi, nrows - 1 - lo))
         };
@@ -389,7 +390,6 @@ impl ExtentGrids {
         }
         self.point_bands = point_bands;
 
-        // W(q, 1) = σ f(q), f = (2 - q)+^3 / 4 - (1 - q)+^3: the cubic spline without a branch.
         let sigma = sim.kernel().w(0.0, 1.0);
         let (t, wet_depth) = (sim.t, self.wet_depth_m);
         let dpd = sim.params.density_per_depth;
@@ -430,14 +430,10 @@ impl ExtentGrids {
                     let (vx, vy) = sim.velocity_of(j);
                     // W(r, h) = W(r / h, 1) / h^D: no division per cell.
                     let inv_h = 1.0 / h;
-                    let inv_hd = if one_d { inv_h } else { inv_h * inv_h };
+                    let inv_hd = inv_h * inv_h;
                     let (mass_w, volume_w) = (mass * sigma * inv_hd, volume * sigma * inv_hd);
                     for k in r0..=r1 {
-                        let dy = if one_d {
-                            0.0
-                        } else {
-                            gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y
-                        };
+                        let dy = gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y;
                         // Only the columns within the support's chord at this row.
                         let half = (r_max * r_max - dy * dy).max(0.0).sqrt();
                         let Some((a, b)) = centres_within(x, half, gx0, cs, ncols) else {
@@ -448,62 +444,190 @@ impl ExtentGrids {
                             continue;
                         }
                         let (first, len) = ((k - first_row) * ncols + a, b + 1 - a);
-                        let m = &mut sum_mass[first..first + len];
-                        let v = &mut sum_volume[first..first + len];
-                        let mx = &mut sum_vol_vx[first..first + len];
-                        let my = &mut sum_vol_vy[first..first + len];
+                        let cells = CellSums {
+                            mass: &mut sum_mass[first..first + len],
+                            volume: &mut sum_volume[first..first + len],
+                            volume_vx: &mut sum_vol_vx[first..first + len],
+                            volume_vy: &mut sum_vol_vy[first..first + len],
+                        };
                         let x_first = gx0 + (a as f64 + 0.5) * cs - x;
-                        let dy2 = dy * dy;
-                        // Indexed, over slices of one length, with an i32 column (a usize
-                        // converts to f64 in several instructions), so that it can vectorize.
-                        for c in 0..len {
-                            let dx = x_first + (c as i32) as f64 * cs;
-                            let q = (dx * dx + dy2).sqrt() * inv_h;
-                            // Zero beyond the support (q >= 2): the chord's end cells may be.
-                            let (t2, t1) = (2.0 - q, 1.0 - q);
-                            let t2 = if t2 > 0.0 { t2 } else { 0.0 };
-                            let t1 = if t1 > 0.0 { t1 } else { 0.0 };
-                            let f = 0.25 * t2 * t2 * t2 - t1 * t1 * t1;
-                            let vw = volume_w * f;
-                            m[c] += mass_w * f;
-                            v[c] += vw;
-                            mx[c] += vw * vx;
-                            my[c] += vw * vy;
-                        }
+                        cells.add_row(x_first, cs, dy * dy, inv_h, mass_w, volume_w, (vx, vy));
                     }
                 }
                 if k_lo > k_hi {
                     return;
                 }
                 for k in k_lo..=k_hi {
-                    let base = (k - first_row) * ncols;
-                    for c in c_lo..=c_hi {
-                        let i = base + c;
-                        let (mw, vw) = (sum_mass[i], sum_volume[i]);
-                        let (vwx, vwy) = (sum_vol_vx[i], sum_vol_vy[i]);
-                        (sum_mass[i], sum_volume[i], sum_vol_vx[i], sum_vol_vy[i]) =
-                            (0.0, 0.0, 0.0, 0.0);
-                        if vw <= 0.0 || max_depth[i].is_nan() {
-                            continue;
-                        }
-                        let depth = mw / dpd;
-                        if depth > max_depth[i] {
-                            max_depth[i] = depth;
-                        }
-                        if depth > wet_depth {
-                            if arrival[i].is_nan() {
-                                arrival[i] = t;
-                            }
-                            let speed = crate::sim::norm(vwx, vwy) / vw;
-                            if max_speed[i].is_nan() || speed > max_speed[i] {
-                                max_speed[i] = speed;
-                            }
-                        }
-                    }
+                    let cells = (k - first_row) * ncols + c_lo..(k - first_row) * ncols + c_hi + 1;
+                    let sums = CellSums {
+                        mass: &mut sum_mass[cells.clone()],
+                        volume: &mut sum_volume[cells.clone()],
+                        volume_vx: &mut sum_vol_vx[cells.clone()],
+                        volume_vy: &mut sum_vol_vy[cells.clone()],
+                    };
+                    let maxima = Maxima {
+                        depth: &mut max_depth[cells.clone()],
+                        arrival: &mut arrival[cells.clone()],
+                        speed: &mut max_speed[cells],
+                    };
+                    sums.fold_into(maxima, dpd, wet_depth, t);
                 }
             });
         self.band_start = start;
         self.band_points = listed;
+    }
+
+    /// [`Self::update`] along a channel: one row of cells, every point scattered in order and
+    /// no bands (the same sums in the same order as the 2D path would make, so the same bits),
+    /// which in 1D, with a handful of neighbours per particle, was a fifth of a step.
+    fn update_1d(&mut self, sim: &Simulation) {
+        let g = &self.max_depth;
+        let (ncols, cs, gx0) = (g.ncols, g.cell_size, g.x0);
+        let sigma = sim.kernel().w(0.0, 1.0);
+        let (sum_mass, rest) = self.sums.split_at_mut(ncols);
+        let (sum_volume, rest) = rest.split_at_mut(ncols);
+        let (sum_vol_vx, rest) = rest.split_at_mut(ncols);
+        let sum_vol_vy = &mut rest[..ncols];
+        let (mut c_lo, mut c_hi) = (usize::MAX, 0);
+        for j in 0..sim.x.len() {
+            let (x, h) = (sim.x[j], sim.smoothing_length[j]);
+            let Some((a, b)) = centres_within(x, 2.0 * h, gx0, cs, ncols) else {
+                continue;
+            };
+            (c_lo, c_hi) = (c_lo.min(a), c_hi.max(b));
+            let mass = sim.mass[j];
+            let volume = mass / sim.density[j];
+            let inv_h = 1.0 / h;
+            let (mass_w, volume_w) = (mass * sigma * inv_h, volume * sigma * inv_h);
+            let cells = CellSums {
+                mass: &mut sum_mass[a..=b],
+                volume: &mut sum_volume[a..=b],
+                volume_vx: &mut sum_vol_vx[a..=b],
+                volume_vy: &mut sum_vol_vy[a..=b],
+            };
+            let x_first = gx0 + (a as f64 + 0.5) * cs - x;
+            cells.add_row(
+                x_first,
+                cs,
+                0.0,
+                inv_h,
+                mass_w,
+                volume_w,
+                sim.velocity_of(j),
+            );
+        }
+        if c_lo > c_hi {
+            return;
+        }
+        let cells = c_lo..c_hi + 1;
+        let sums = CellSums {
+            mass: &mut sum_mass[cells.clone()],
+            volume: &mut sum_volume[cells.clone()],
+            volume_vx: &mut sum_vol_vx[cells.clone()],
+            volume_vy: &mut sum_vol_vy[cells.clone()],
+        };
+        let maxima = Maxima {
+            depth: &mut self.max_depth.values[cells.clone()],
+            arrival: &mut self.arrival_time.values[cells.clone()],
+            speed: &mut self.max_velocity.values[cells],
+        };
+        sums.fold_into(
+            maxima,
+            sim.params.density_per_depth,
+            self.wet_depth_m,
+            sim.t,
+        );
+    }
+}
+
+/// A run of consecutive cells' kernel sums: Σ m W, Σ V W, Σ V W vx, Σ V W vy.
+struct CellSums<'a> {
+    mass: &'a mut [f64],
+    volume: &'a mut [f64],
+    volume_vx: &'a mut [f64],
+    volume_vy: &'a mut [f64],
+}
+
+/// The same cells' maximum depth, arrival time and maximum speed.
+struct Maxima<'a> {
+    depth: &'a mut [f64],
+    arrival: &'a mut [f64],
+    speed: &'a mut [f64],
+}
+
+impl CellSums<'_> {
+    /// Add one point's kernel to these cells, the first `x_first` from it along x, all `dy2`
+    /// (squared) across; `mass_w` and `volume_w` are its mass and volume times σ / h^D.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn add_row(
+        self,
+        x_first: f64,
+        cs: f64,
+        dy2: f64,
+        inv_h: f64,
+        mass_w: f64,
+        volume_w: f64,
+        (vx, vy): (f64, f64),
+    ) {
+        let len = self.mass.len();
+        let (m, v) = (self.mass, &mut self.volume[..len]);
+        let (mx, my) = (&mut self.volume_vx[..len], &mut self.volume_vy[..len]);
+        // W(q, 1) = σ f(q), f = (2 - q)+^3 / 4 - (1 - q)+^3: the cubic spline without a
+        // branch. Indexed, over slices of one length, with an i32 column (a usize converts to
+        // f64 in several instructions), so that it can vectorize.
+        for c in 0..len {
+            let dx = x_first + (c as i32) as f64 * cs;
+            let q = (dx * dx + dy2).sqrt() * inv_h;
+            // Zero beyond the support (q >= 2): the chord's end cells may be.
+            let (t2, t1) = (2.0 - q, 1.0 - q);
+            let t2 = if t2 > 0.0 { t2 } else { 0.0 };
+            let t1 = if t1 > 0.0 { t1 } else { 0.0 };
+            let f = 0.25 * t2 * t2 * t2 - t1 * t1 * t1;
+            let vw = volume_w * f;
+            m[c] += mass_w * f;
+            v[c] += vw;
+            mx[c] += vw * vx;
+            my[c] += vw * vy;
+        }
+    }
+
+    /// Fold this step's sums into the maxima and zero them for the next step. A cell whose
+    /// maximum depth is NaN lies outside the domain.
+    #[inline(always)]
+    fn fold_into(self, maxima: Maxima<'_>, density_per_depth: f64, wet_depth: f64, t: f64) {
+        let len = self.mass.len();
+        let (depth, arrival, speed) = (
+            &mut maxima.depth[..len],
+            &mut maxima.arrival[..len],
+            &mut maxima.speed[..len],
+        );
+        for i in 0..len {
+            let (mw, vw) = (self.mass[i], self.volume[i]);
+            let (vwx, vwy) = (self.volume_vx[i], self.volume_vy[i]);
+            (
+                self.mass[i],
+                self.volume[i],
+                self.volume_vx[i],
+                self.volume_vy[i],
+            ) = (0.0, 0.0, 0.0, 0.0);
+            if vw <= 0.0 || depth[i].is_nan() {
+                continue;
+            }
+            let d = mw / density_per_depth;
+            if d > depth[i] {
+                depth[i] = d;
+            }
+            if d > wet_depth {
+                if arrival[i].is_nan() {
+                    arrival[i] = t;
+                }
+                let s = crate::sim::norm(vwx, vwy) / vw;
+                if speed[i].is_nan() || s > speed[i] {
+                    speed[i] = s;
+                }
+            }
+        }
     }
 }
 
