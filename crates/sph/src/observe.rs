@@ -276,6 +276,9 @@ fn centres_within(a: f64, r: f64, o: f64, cs: f64, n: usize) -> Option<(usize, u
     (lo <= hi).then_some((lo as usize, hi as usize))
 }
 
+/// Supports up to this many cells wide are scattered over their whole box (see `update`).
+const WHOLE_ROWS_UP_TO: usize = 8;
+
 /// Beyond this magnitude every f64 is an integer.
 const INTEGRAL: f64 = 4_503_599_627_370_496.0;
 
@@ -434,12 +437,18 @@ impl ExtentGrids {
                     let (mass_w, volume_w) = (mass * sigma * inv_hd, volume * sigma * inv_hd);
                     for k in r0..=r1 {
                         let dy = gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y;
-                        // Only the columns within the support's chord at this row.
-                        let half = (r_max * r_max - dy * dy).max(0.0).sqrt();
-                        let Some((a, b)) = centres_within(x, half, gx0, cs, ncols) else {
-                            continue;
+                        // A narrow support takes its box's whole row (the cells beyond the
+                        // chord add an exact zero, and cost less than finding the chord), a
+                        // wide one (thin water) only the chord's columns.
+                        let (a, b) = if c1 - c0 < WHOLE_ROWS_UP_TO {
+                            (c0, c1)
+                        } else {
+                            let half = (r_max * r_max - dy * dy).max(0.0).sqrt();
+                            let Some((a, b)) = centres_within(x, half, gx0, cs, ncols) else {
+                                continue;
+                            };
+                            (a.max(c0), b.min(c1))
                         };
-                        let (a, b) = (a.max(c0), b.min(c1));
                         if a > b {
                             continue;
                         }
