@@ -34,17 +34,24 @@ pub struct BedSurface {
     full_stencil: Vec<bool>,
 }
 
-/// Catmull–Rom weights for value, first and second derivative at fraction t in [0, 1).
+/// Catmull–Rom weights for the value alone at fraction t in [0, 1).
 #[inline]
-fn catmull_rom(t: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
+fn catmull_rom_value(t: f64) -> [f64; 4] {
     let t2 = t * t;
     let t3 = t2 * t;
-    let w = [
+    [
         0.5 * (-t3 + 2.0 * t2 - t),
         0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
         0.5 * (-3.0 * t3 + 4.0 * t2 + t),
         0.5 * (t3 - t2),
-    ];
+    ]
+}
+
+/// Catmull–Rom weights for value, first and second derivative at fraction t in [0, 1).
+#[inline]
+fn catmull_rom(t: f64) -> ([f64; 4], [f64; 4], [f64; 4]) {
+    let t2 = t * t;
+    let w = catmull_rom_value(t);
     let d = [
         0.5 * (-3.0 * t2 + 4.0 * t - 1.0),
         0.5 * (9.0 * t2 - 10.0 * t),
@@ -98,8 +105,15 @@ impl BedSurface {
         }
     }
 
-    /// Elevation only.
+    /// Elevation only: on a grid's full stencils without the derivatives (a third of the
+    /// work; the force pass asks once per particle and step), the same bits as `sample`.
     pub fn z(&self, x: f64, y: f64) -> f64 {
+        if let Bed::Grid(g) = &self.bed {
+            let (i, j, tx, ty) = stencil_anchor(g, x, y).1;
+            if self.full_stencil.get(j * g.ncols + i) == Some(&true) {
+                return grid_fast_z(g, i, j, tx, ty);
+            }
+        }
         self.sample(x, y).z
     }
 }
@@ -191,16 +205,41 @@ fn bicubic(tx: f64, ty: f64, cs: f64, row: impl Fn(usize) -> [f64; 4]) -> BedSam
     out
 }
 
-fn grid(g: &Grid, full_stencil: &[bool], x: f64, y: f64) -> BedSample {
+/// Node coordinates (u, v) of (x, y), clamped to the grid (node (i, j) is the centre of cell
+/// (col i, row-from-south j)), and the stencil's anchor node (i, j) with the fractions within.
+#[inline]
+fn stencil_anchor(g: &Grid, x: f64, y: f64) -> ((f64, f64), (usize, usize, f64, f64)) {
     let cs = g.cell_size;
-    // Node coordinates: node (i, j) is the centre of cell (col i, row-from-south j).
     let u = ((x - g.x0) / cs - 0.5).clamp(0.0, (g.ncols - 1) as f64);
     let v = ((y - g.y0) / cs - 0.5).clamp(0.0, (g.nrows - 1) as f64);
     // u, v >= 0 (or NaN, which both forms take to 0): truncation is the floor, without the
     // call `f64::floor` is on x86-64 without SSE4.1.
     let i = (u as usize).min(g.ncols.saturating_sub(2));
     let j = (v as usize).min(g.nrows.saturating_sub(2));
-    let (tx, ty) = (u - i as f64, v - j as f64);
+    ((u, v), (i, j, u - i as f64, v - j as f64))
+}
+
+/// [`grid_fast`]'s elevation alone: the same sums for z in the same order.
+#[inline]
+fn grid_fast_z(g: &Grid, i: usize, j: usize, tx: f64, ty: f64) -> f64 {
+    let (wx, wy) = (catmull_rom_value(tx), catmull_rom_value(ty));
+    let mut z = 0.0;
+    for (b, wy) in wy.iter().enumerate() {
+        // Node row j + b - 1 from the south, as in `grid_fast`.
+        let start = (g.nrows - j - b) * g.ncols + i - 1;
+        let row = &g.values[start..start + 4];
+        let mut f = 0.0;
+        for a in 0..4 {
+            f += wx[a] * row[a];
+        }
+        z += wy * f;
+    }
+    z
+}
+
+fn grid(g: &Grid, full_stencil: &[bool], x: f64, y: f64) -> BedSample {
+    let cs = g.cell_size;
+    let ((u, v), (i, j, tx, ty)) = stencil_anchor(g, x, y);
     if full_stencil.get(j * g.ncols + i) == Some(&true) {
         return grid_fast(g, i, j, tx, ty);
     }
@@ -327,7 +366,7 @@ mod tests {
     }
 
     #[test]
-    fn fast_path_gives_the_same_bits_as_the_general_one() {
+    fn fast_paths_give_the_same_bits_as_the_general_one() {
         // A bumpy DEM with NODATA cells inside and along an edge.
         let mut g = grid_of(|x, y| (0.7 * x).sin() * (0.4 * y).cos() + 0.1 * x, 17, 0.5);
         for (c, r) in [(5usize, 5usize), (6, 5), (12, 9), (0, 3), (16, 16)] {
@@ -347,6 +386,12 @@ mod tests {
             );
             let (x, y) = (-0.3 + a * 9.1, -0.3 + b * 9.1);
             assert_eq!(bed.sample(x, y), grid(&g, &[], x, y), "at ({x}, {y})");
+            // The elevation alone (its own fast path) is the sample's elevation, bit for bit.
+            assert_eq!(
+                bed.z(x, y).to_bits(),
+                bed.sample(x, y).z.to_bits(),
+                "z at ({x}, {y})"
+            );
         }
     }
 
