@@ -126,10 +126,14 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
                 n = sim.particles();
                 let started = Instant::now();
                 let cpu_before = process_cpu_s();
-                for _ in 0..steps {
-                    let dt = pool.install(|| sim.stable_dt());
-                    pool.install(|| sim.step(dt));
-                }
+                // All steps inside the pool, as `floodsph_sph::run` takes them: no hand-over
+                // between threads per step.
+                pool.install(|| {
+                    for _ in 0..steps {
+                        let dt = sim.stable_dt();
+                        sim.step(dt);
+                    }
+                });
                 walls.push(started.elapsed().as_secs_f64());
                 if let (Some(a), Some(b)) = (cpu_before, process_cpu_s()) {
                     cpus.push((b - a) * 1e9 / (n * steps) as f64);
