@@ -408,9 +408,7 @@ impl ExtentGrids {
                 let first_row = b * band_rows;
                 let cells = sums.len() / 4;
                 let band_end = first_row + cells / ncols;
-                let (sum_mass, rest) = sums.split_at_mut(cells);
-                let (sum_volume, rest) = rest.split_at_mut(cells);
-                let (sum_vol_vx, sum_vol_vy) = rest.split_at_mut(cells);
+                let mut sums = CellSums::split(sums, cells);
                 let (mut k_lo, mut k_hi, mut c_lo, mut c_hi) = (usize::MAX, 0, usize::MAX, 0);
                 for &j in &listed_ref[start_ref[b] as usize..start_ref[b + 1] as usize] {
                     let j = j as usize;
@@ -453,14 +451,9 @@ impl ExtentGrids {
                             continue;
                         }
                         let (first, len) = ((k - first_row) * ncols + a, b + 1 - a);
-                        let cells = CellSums {
-                            mass: &mut sum_mass[first..first + len],
-                            volume: &mut sum_volume[first..first + len],
-                            volume_vx: &mut sum_vol_vx[first..first + len],
-                            volume_vy: &mut sum_vol_vy[first..first + len],
-                        };
                         let x_first = gx0 + (a as f64 + 0.5) * cs - x;
-                        cells.add_row(x_first, cs, dy * dy, inv_h, mass_w, volume_w, (vx, vy));
+                        let row = sums.part(first..first + len);
+                        row.add_row(x_first, cs, dy * dy, inv_h, mass_w, volume_w, (vx, vy));
                     }
                 }
                 if k_lo > k_hi {
@@ -468,18 +461,12 @@ impl ExtentGrids {
                 }
                 for k in k_lo..=k_hi {
                     let cells = (k - first_row) * ncols + c_lo..(k - first_row) * ncols + c_hi + 1;
-                    let sums = CellSums {
-                        mass: &mut sum_mass[cells.clone()],
-                        volume: &mut sum_volume[cells.clone()],
-                        volume_vx: &mut sum_vol_vx[cells.clone()],
-                        volume_vy: &mut sum_vol_vy[cells.clone()],
-                    };
                     let maxima = Maxima {
                         depth: &mut max_depth[cells.clone()],
                         arrival: &mut arrival[cells.clone()],
-                        speed: &mut max_speed[cells],
+                        speed: &mut max_speed[cells.clone()],
                     };
-                    sums.fold_into(maxima, dpd, wet_depth, t);
+                    sums.part(cells).fold_into(maxima, dpd, wet_depth, t);
                 }
             });
         self.band_start = start;
@@ -493,10 +480,7 @@ impl ExtentGrids {
         let g = &self.max_depth;
         let (ncols, cs, gx0) = (g.ncols, g.cell_size, g.x0);
         let sigma = sim.kernel().w(0.0, 1.0);
-        let (sum_mass, rest) = self.sums.split_at_mut(ncols);
-        let (sum_volume, rest) = rest.split_at_mut(ncols);
-        let (sum_vol_vx, rest) = rest.split_at_mut(ncols);
-        let sum_vol_vy = &mut rest[..ncols];
+        let mut sums = CellSums::split(&mut self.sums[..4 * ncols], ncols);
         let (mut c_lo, mut c_hi) = (usize::MAX, 0);
         for j in 0..sim.x.len() {
             let (x, h) = (sim.x[j], sim.smoothing_length[j]);
@@ -508,14 +492,8 @@ impl ExtentGrids {
             let volume = mass / sim.density[j];
             let inv_h = 1.0 / h;
             let (mass_w, volume_w) = (mass * sigma * inv_h, volume * sigma * inv_h);
-            let cells = CellSums {
-                mass: &mut sum_mass[a..=b],
-                volume: &mut sum_volume[a..=b],
-                volume_vx: &mut sum_vol_vx[a..=b],
-                volume_vy: &mut sum_vol_vy[a..=b],
-            };
             let x_first = gx0 + (a as f64 + 0.5) * cs - x;
-            cells.add_row(
+            sums.part(a..b + 1).add_row(
                 x_first,
                 cs,
                 0.0,
@@ -529,18 +507,12 @@ impl ExtentGrids {
             return;
         }
         let cells = c_lo..c_hi + 1;
-        let sums = CellSums {
-            mass: &mut sum_mass[cells.clone()],
-            volume: &mut sum_volume[cells.clone()],
-            volume_vx: &mut sum_vol_vx[cells.clone()],
-            volume_vy: &mut sum_vol_vy[cells.clone()],
-        };
         let maxima = Maxima {
             depth: &mut self.max_depth.values[cells.clone()],
             arrival: &mut self.arrival_time.values[cells.clone()],
-            speed: &mut self.max_velocity.values[cells],
+            speed: &mut self.max_velocity.values[cells.clone()],
         };
-        sums.fold_into(
+        sums.part(cells).fold_into(
             maxima,
             sim.params.density_per_depth,
             self.wet_depth_m,
@@ -564,7 +536,30 @@ struct Maxima<'a> {
     speed: &'a mut [f64],
 }
 
-impl CellSums<'_> {
+impl<'a> CellSums<'a> {
+    /// The four sums of `cells` cells laid one after the other in `sums`.
+    fn split(sums: &'a mut [f64], cells: usize) -> Self {
+        let (mass, rest) = sums.split_at_mut(cells);
+        let (volume, rest) = rest.split_at_mut(cells);
+        let (volume_vx, volume_vy) = rest.split_at_mut(cells);
+        CellSums {
+            mass,
+            volume,
+            volume_vx,
+            volume_vy,
+        }
+    }
+
+    /// The same sums over a run of these cells.
+    fn part(&mut self, cells: std::ops::Range<usize>) -> CellSums<'_> {
+        CellSums {
+            mass: &mut self.mass[cells.clone()],
+            volume: &mut self.volume[cells.clone()],
+            volume_vx: &mut self.volume_vx[cells.clone()],
+            volume_vy: &mut self.volume_vy[cells],
+        }
+    }
+
     /// Add one point's kernel to these cells, the first `x_first` from it along x, all `dy2`
     /// (squared) across; `mass_w` and `volume_w` are its mass and volume times σ / h^D.
     #[inline(always)]
