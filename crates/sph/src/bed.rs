@@ -105,8 +105,9 @@ impl BedSurface {
         }
     }
 
-    /// Elevation only: on a grid's full stencils without the derivatives (a third of the
-    /// work; the force pass asks once per particle and step), the same bits as `sample`.
+    /// Elevation only: on a grid's full stencils without the derivatives' sums (60 % of the
+    /// instructions; the force pass asks once per particle and step), the same bits as
+    /// `sample`.
     pub fn z(&self, x: f64, y: f64) -> f64 {
         if let Bed::Grid(g) = &self.bed {
             let (i, j, tx, ty) = stencil_anchor(g, x, y).1;

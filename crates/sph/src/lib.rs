@@ -121,7 +121,8 @@ pub fn run(
 ) -> Result<RunOutput, SolverError> {
     // The whole loop runs on a pool thread: every pass's `install` is then a plain call, not a
     // hand-over between threads and back (two futex wake-ups each, a few times a step), which
-    // cost small scenes several percent of their wall time.
+    // cost small scenes from a few percent to more than half of their wall time, as the host's
+    // wake-up latency went (BENCHMARKS.md, session 13).
     pool.install(|| run_in_pool(prepared, pool, observer))
 }
 
