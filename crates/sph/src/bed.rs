@@ -165,13 +165,17 @@ fn full_stencils(g: &Grid) -> Vec<bool> {
 /// values (rows north first).
 #[inline]
 fn grid_fast(g: &Grid, i: usize, j: usize, tx: f64, ty: f64) -> BedSample {
-    bicubic(tx, ty, g.cell_size, |b| {
-        // Node row j + b - 1 from the south.
-        let start = (g.nrows - j - b) * g.ncols + i - 1;
-        let mut row = [0.0; 4];
-        row.copy_from_slice(&g.values[start..start + 4]);
-        row
-    })
+    bicubic(tx, ty, g.cell_size, |b| *stencil_row(g, i, j, b))
+}
+
+/// Row b (from the south) of the full 4 x 4 stencil anchored at node (i, j): nodes i-1..=i+2
+/// of node row j + b - 1 from the south.
+#[inline]
+fn stencil_row(g: &Grid, i: usize, j: usize, b: usize) -> &[f64; 4] {
+    let start = (g.nrows - j - b) * g.ncols + i - 1;
+    g.values[start..start + 4]
+        .try_into()
+        .expect("a slice of four")
 }
 
 /// The Catmull-Rom bicubic at (tx, ty) within a 4 x 4 stencil whose rows (from the south,
@@ -226,9 +230,7 @@ fn grid_fast_z(g: &Grid, i: usize, j: usize, tx: f64, ty: f64) -> f64 {
     let (wx, wy) = (catmull_rom_value(tx), catmull_rom_value(ty));
     let mut z = 0.0;
     for (b, wy) in wy.iter().enumerate() {
-        // Node row j + b - 1 from the south, as in `grid_fast`.
-        let start = (g.nrows - j - b) * g.ncols + i - 1;
-        let row = &g.values[start..start + 4];
+        let row = stencil_row(g, i, j, b);
         let mut f = 0.0;
         for a in 0..4 {
             f += wx[a] * row[a];

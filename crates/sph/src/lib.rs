@@ -119,13 +119,14 @@ pub fn run(
     pool: &rayon::ThreadPool,
     observer: &mut dyn Observer,
 ) -> Result<RunOutput, SolverError> {
-    // The whole loop runs on a pool thread: every pass's `install` is then a plain call, not a
-    // hand-over between threads and back (two futex wake-ups each, a few times a step), which
+    // The whole loop runs on a pool thread, so the steps' parallel loops need no hand-over
+    // between threads and back (two futex wake-ups each, a few times a step), which
     // cost small scenes from a few percent to more than half of their wall time, as the host's
     // wake-up latency went (BENCHMARKS.md, session 13).
     pool.install(|| run_in_pool(prepared, pool, observer))
 }
 
+/// [`run`]'s body, on a thread of `pool`: its passes' parallel loops run on that pool.
 fn run_in_pool(
     prepared: &Prepared,
     pool: &rayon::ThreadPool,
@@ -166,15 +167,14 @@ fn run_in_pool(
     let mut grids = observe::ExtentGrids::new(prepared, &sim);
     let record =
         |sim: &Simulation, t: f64, observer: &mut dyn Observer, gauges: &mut Vec<GaugeSeries>| {
-            let samples = pool.install(|| {
-                observe::sample_gauges(sim, &scenario.gauges, t, scenario.output.wet_depth_m())
-            });
+            let samples =
+                observe::sample_gauges(sim, &scenario.gauges, t, scenario.output.wet_depth_m());
             observer.on_output(t, &samples);
             for (series, s) in gauges.iter_mut().zip(samples) {
                 series.samples.push(s);
             }
         };
-    pool.install(|| grids.update(&sim));
+    grids.update(&sim);
     record(&sim, 0.0, observer, &mut gauges);
     let initial_volume = sim.volume_m3();
     let first_dt = sim.stable_dt();
@@ -192,7 +192,7 @@ fn run_in_pool(
     let mut particle_steps = 0u64;
     let mut particles_max = sim.particles();
     // Particles outside the domain (through a wall, or onto NODATA), the most at any output.
-    let mut particles_lost = pool.install(|| sim.particles_outside());
+    let mut particles_lost = sim.particles_outside();
     let mut steady = scenario.numerics.stop_when_steady.as_ref().map(|stop| {
         steady::SteadyMonitor::new(
             stop,
@@ -206,10 +206,10 @@ fn run_in_pool(
     }
     for &target in &times[1..] {
         while sim.t < target {
-            sim.step_towards(target, first_dt, pool)?;
+            sim.step_towards(target, first_dt)?;
             particle_steps += sim.particles() as u64;
             particles_max = particles_max.max(sim.particles());
-            pool.install(|| grids.update(&sim));
+            grids.update(&sim);
             if sim.steps % 64 == 0 && sim.has_invalid_state() {
                 return Err(SolverError::Diverged {
                     t_s: sim.t,
@@ -240,7 +240,7 @@ fn run_in_pool(
             });
         }
         record(&sim, target, observer, &mut gauges);
-        particles_lost = particles_lost.max(pool.install(|| sim.particles_outside()));
+        particles_lost = particles_lost.max(sim.particles_outside());
         if let Some(m) = steady.as_mut() {
             let samples: Vec<GaugeSample> = gauges
                 .iter()
@@ -372,15 +372,24 @@ impl Simulation {
         &mut self,
         duration_s: f64,
         pool: &rayon::ThreadPool,
-        watch: &mut dyn FnMut(&Simulation) -> ControlFlow<()>,
+        watch: &mut (dyn FnMut(&Simulation) -> ControlFlow<()> + Send),
+    ) -> Result<ControlFlow<()>, SolverError> {
+        pool.install(|| self.settle_in_pool(duration_s, watch))
+    }
+
+    /// [`Self::settle`]'s loop, on a thread of the run's pool.
+    fn settle_in_pool(
+        &mut self,
+        duration_s: f64,
+        watch: &mut (dyn FnMut(&Simulation) -> ControlFlow<()> + Send),
     ) -> Result<ControlFlow<()>, SolverError> {
         // (A closed domain without water was refused above, so there are particles.)
         let damping_per_s = SETTLING_DAMPING / duration_s;
-        let first_dt = pool.install(|| self.stable_dt());
+        let first_dt = self.stable_dt();
         let mut flow = ControlFlow::Continue(());
         while self.t < duration_s {
             let t0 = self.t;
-            self.step_towards(duration_s, first_dt, pool)?;
+            self.step_towards(duration_s, first_dt)?;
             let keep = (-damping_per_s * (self.t - t0)).exp();
             self.scale_velocities(keep);
             // Checked every 64 steps, as in `run`, and once settled: a full scan per step
@@ -413,17 +422,20 @@ impl Simulation {
 
     /// Step (at the stable time step) until exactly `t_s`.
     pub fn advance_to(&mut self, t_s: f64, pool: &rayon::ThreadPool) -> Result<(), SolverError> {
-        let first_dt = pool.install(|| self.stable_dt());
-        while self.t < t_s {
-            self.step_towards(t_s, first_dt, pool)?;
-            if self.has_invalid_state() {
-                return Err(SolverError::Diverged {
-                    t_s: self.t,
-                    reason: "a particle's state is not finite".into(),
-                });
+        // The whole loop on a thread of the pool, as in `run`.
+        pool.install(|| {
+            let first_dt = self.stable_dt();
+            while self.t < t_s {
+                self.step_towards(t_s, first_dt)?;
+                if self.has_invalid_state() {
+                    return Err(SolverError::Diverged {
+                        t_s: self.t,
+                        reason: "a particle's state is not finite".into(),
+                    });
+                }
             }
-        }
-        Ok(())
+            Ok(())
+        })
     }
 
     /// One step towards `t_s` at the stable time step (shortened to land on `t_s` exactly, as
@@ -439,22 +451,18 @@ impl Simulation {
             return Ok(0.0);
         }
         let t0 = self.t;
-        self.step_towards(t_s, f64::INFINITY, pool)?;
+        pool.install(|| self.step_towards(t_s, f64::INFINITY))?;
         Ok(self.t - t0)
     }
 
     /// One step at the stable time step, shortened to land exactly on `target` without leaving
-    /// a sliver of a step before it. A step below 1e-9 of `reference_dt` is a collapse.
-    fn step_towards(
-        &mut self,
-        target: f64,
-        reference_dt: f64,
-        pool: &rayon::ThreadPool,
-    ) -> Result<(), SolverError> {
+    /// a sliver of a step before it. A step below 1e-9 of `reference_dt` is a collapse. Called
+    /// on a thread of the run's pool (its callers enter it once, not once a step).
+    fn step_towards(&mut self, target: f64, reference_dt: f64) -> Result<(), SolverError> {
         let h0 = self.params.smoothing_ratio * self.params.spacing_m;
-        let dt =
-            pool.install(|| self.stable_dt())
-                .min(self.open.max_dt(self.t, self.params.cfl, h0));
+        let dt = self
+            .stable_dt()
+            .min(self.open.max_dt(self.t, self.params.cfl, h0));
         // Nothing moves and nothing enters: step to the target.
         let dt = if dt.is_infinite() {
             target - self.t
@@ -474,7 +482,7 @@ impl Simulation {
         }
         let remaining = target - self.t;
         if dt >= remaining {
-            pool.install(|| self.step(remaining));
+            self.step(remaining);
             self.t = target;
         } else {
             let dt = if dt > 0.5 * remaining {
@@ -482,7 +490,7 @@ impl Simulation {
             } else {
                 dt
             };
-            pool.install(|| self.step(dt));
+            self.step(dt);
         }
         Ok(())
     }
