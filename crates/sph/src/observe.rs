@@ -7,7 +7,9 @@ use floodsph_scenario::{Bed, Gauge, Grid, Prepared};
 use rayon::prelude::*;
 
 /// Depth (kernel sum over fluid and ghost particles, each with its own h) and Shepard-normalised
-/// velocity at a point. `None` where no particle's support covers the point (dry).
+/// velocity at a point. `None` where no particle's support covers the point (dry). In 1D the
+/// kernel sum is divided by the kernel's sum over the regular lattice through the two particles
+/// on either side of the point ([`lattice_quadrature_1d`]).
 pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64, f64)> {
     let kernel = sim.kernel();
     let (mut depth_mass, mut shepard, mut mom_x, mut mom_y) = (0.0, 0.0, 0.0, 0.0);
@@ -24,13 +26,56 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
             mom_y += volume * w * vy;
         }
     });
+    let quadrature = if sim.params.dim == 1 && shepard > 0.0 {
+        lattice_quadrature_1d(sim, x)
+    } else {
+        1.0
+    };
     (shepard > 0.0).then(|| {
         (
-            depth_mass / sim.params.density_per_depth,
+            depth_mass / (quadrature * sim.params.density_per_depth),
             mom_x / shepard,
             mom_y / shepard,
         )
     })
+}
+
+/// The sum Σ_k W((k + f) s, h) s of the kernel over a regular lattice of spacing s through
+/// the particles a and b on either side of x (f = (x − x_a) / s, h interpolated between theirs).
+/// A kernel sum at x over such a lattice of uniform depth d is d times this, not d: with
+/// h = 1.2 s it is 1.0018 at a particle and 0.9992 midway, so an undivided 1D gauge read a
+/// uniform flow up to 0.26 % off depending on where it stood between particles, whatever the
+/// spacing (the error floor of the Stoker and M1 runs; BENCHMARKS.md, session 14). 1 where
+/// there is no particle on one side (a wet/dry front) or the two are more than a support
+/// apart (no lattice to speak of): the plain kernel sum then tapers the depth as before.
+fn lattice_quadrature_1d(sim: &Simulation, x: f64) -> f64 {
+    // The nearest particle on each side whose support covers x: (position, h).
+    let (mut left, mut right) = ((f64::NEG_INFINITY, 0.0), (f64::INFINITY, 0.0));
+    sim.cells.for_each_candidate(x, 0.0, 0.0, |j| {
+        let (xj, h) = (sim.x[j], sim.smoothing_length[j]);
+        if (x - xj).abs() >= 2.0 * h {
+            return;
+        }
+        if xj <= x && xj > left.0 {
+            left = (xj, h);
+        } else if xj > x && xj < right.0 {
+            right = (xj, h);
+        }
+    });
+    let spacing = right.0 - left.0;
+    if !spacing.is_finite() || spacing <= 0.0 {
+        return 1.0;
+    }
+    let f = (x - left.0) / spacing;
+    let h = left.1 + f * (right.1 - left.1);
+    if spacing > 2.0 * h {
+        return 1.0;
+    }
+    let kernel = sim.kernel();
+    let reach = (2.0 * h / spacing).ceil() as i32 + 1;
+    (-reach..=reach)
+        .map(|k| kernel.w(((k as f64 + f) * spacing).abs(), h) * spacing)
+        .sum()
 }
 
 /// One sample per gauge, in the scenario's order. `wet_depth_m` decides which part of a line
@@ -738,6 +783,41 @@ mod tests {
         assert!(wet_cells > compared / 10, "{wet_cells} of {compared}");
         eprintln!(
             "depth missed by the neighbour search's candidates: at most {missed_by_search:e} m"
+        );
+    }
+
+    /// A 1D gauge in water of uniform depth reads that depth wherever it stands between the
+    /// particles; the plain kernel sum there swings by a quarter of a percent.
+    #[test]
+    fn a_1d_gauge_reads_uniform_water_exactly_between_particles() {
+        let json = r#"{"version": 1, "dimensions": 1, "duration_s": 1.0,
+            "terrain": {"plane": {"extent": [0, 20], "z0": 0.0}}, "manning": 0.0,
+            "initial_water": [{"box": [0, 20], "depth": 0.8}],
+            "numerics": {"particle_spacing_m": 0.1}}"#;
+        let prepared = prepare(&parse(json).unwrap(), FileAccess::Denied).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let mut sim = Simulation::from_scenario(&prepared, &pool).unwrap();
+        for _ in 0..20 {
+            let dt = pool.install(|| sim.stable_dt());
+            pool.install(|| sim.step(dt));
+        }
+        let (mut worst, mut plain_low, mut plain_high) = (0.0f64, f64::INFINITY, 0.0f64);
+        for k in 0..=40 {
+            let x = 10.0 + 0.0025 * k as f64;
+            let (depth, _, _) = interpolate(&sim, x, 0.0).unwrap();
+            worst = worst.max((depth - 0.8).abs());
+            let (plain, _, _) = brute_force(&sim, x, 0.0).unwrap();
+            plain_low = plain_low.min(plain);
+            plain_high = plain_high.max(plain);
+        }
+        assert!(worst < 1e-9, "gauge off by {worst:e} m");
+        assert!(
+            plain_high - plain_low > 1e-3,
+            "the plain sums swing {:e} m",
+            plain_high - plain_low
         );
     }
 
