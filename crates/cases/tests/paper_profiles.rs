@@ -74,17 +74,18 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     assert_eq!(s.particles_lost, 0);
 }
 
-/// Reached: Error d 2.70e-3 at x = 5650 (bar 2.84e-3), Error vx 6.7e-4 at x = 5050 (bar 8.7e-4);
-/// over the last quarter's 51 outputs at most 2.73e-3 and 6.7e-4.
+/// Reached: Error d 1.20e-3 at x = 5450 (bar 2.84e-3), Error vx 6.7e-4 at x = 5050 (bar 8.7e-4);
+/// over the last quarter's 51 outputs at most 1.20e-3 and 6.7e-4.
 /// Before the level buffer was spaced at each point's own depth and by the lattice sum: 1.90e-2
-/// and 5.21e-3; what is left is mostly the gauges' reading of a lattice passing them (±0.15 %).
+/// and 5.21e-3; then 2.70e-3, mostly the gauges' reading of a lattice passing them (±0.15 %),
+/// until the 1D gauges divided by the local lattice's kernel sum (session 14).
 #[test]
 fn m1_1d_100m() {
     check("paper_m1_1d_100m.json", M1_1D, 0);
 }
 
 #[test]
-#[ignore = "reached (session 12, over the 51 outputs of the last quarter): Error d median 4.57e-2, max 1.62e-1 (bar 1.16e-2, paper 5.8e-2), Error vx median 2.41e-2, max 5.12e-2 (bar 4.9e-3, paper 2.45e-2); the last output alone gives 2.74e-2 and 1.87e-2, the figures quoted until session 11. The run never becomes steady: at the 1 m control (Froude 0.8) the particles, 175 m apart there, leave one every 110 s, and the last station's depth rises from 1.35 to 1.70 m (profile 1.61) between two exits and drops at each, as the level buffer's column moves out behind the next particle; inflow and balance pass"]
+#[ignore = "reached (session 14, over the 51 outputs of the last quarter): Error d median 4.77e-2, max 1.62e-1 (bar 1.16e-2, paper 5.8e-2), Error vx median 2.41e-2, max 5.12e-2 (bar 4.9e-3, paper 2.45e-2); the last output alone gives 3.11e-2 and 1.87e-2 (session 12, before the 1D gauges' lattice correction: median 4.57e-2, last output 2.74e-2). The run never becomes steady: at the 1 m control (Froude 0.8) the particles, 175 m apart there, leave one every 110 s, and the last station's depth rises from 1.35 to 1.70 m (profile 1.61) between two exits and drops at each, as the level buffer's column moves out behind the next particle; inflow and balance pass"]
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }
