@@ -49,33 +49,59 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
 /// there is no particle on one side (a wet/dry front) or the two are more than a support
 /// apart (no lattice to speak of): the plain kernel sum then tapers the depth as before.
 fn lattice_quadrature_1d(sim: &Simulation, x: f64) -> f64 {
-    // The nearest particle on each side whose support covers x: (position, h).
-    let (mut left, mut right) = ((f64::NEG_INFINITY, 0.0), (f64::INFINITY, 0.0));
+    let mut sides = LatticeSides::NONE;
     sim.cells.for_each_candidate(x, 0.0, 0.0, |j| {
-        let (xj, h) = (sim.x[j], sim.smoothing_length[j]);
+        sides.offer(x, sim.x[j], sim.smoothing_length[j]);
+    });
+    sides.quadrature(x, &sim.kernel())
+}
+
+/// The nearest point on each side of a place x whose support covers it: (position, h) of the
+/// one at or left of x, and of the one right of it.
+#[derive(Debug, Clone, Copy)]
+struct LatticeSides {
+    left: (f64, f64),
+    right: (f64, f64),
+}
+
+impl LatticeSides {
+    const NONE: LatticeSides = LatticeSides {
+        left: (f64::NEG_INFINITY, 0.0),
+        right: (f64::INFINITY, 0.0),
+    };
+
+    /// Take the point at `xj` with smoothing length `h` if it is nearer x than the one held.
+    #[inline]
+    fn offer(&mut self, x: f64, xj: f64, h: f64) {
         if (x - xj).abs() >= 2.0 * h {
             return;
         }
-        if xj <= x && xj > left.0 {
-            left = (xj, h);
-        } else if xj > x && xj < right.0 {
-            right = (xj, h);
+        if xj <= x {
+            if xj > self.left.0 {
+                self.left = (xj, h);
+            }
+        } else if xj < self.right.0 {
+            self.right = (xj, h);
         }
-    });
-    let spacing = right.0 - left.0;
-    if !spacing.is_finite() || spacing <= 0.0 {
-        return 1.0;
     }
-    let f = (x - left.0) / spacing;
-    let h = left.1 + f * (right.1 - left.1);
-    if spacing > 2.0 * h {
-        return 1.0;
+
+    /// [`lattice_quadrature_1d`] from the two sides.
+    fn quadrature(&self, x: f64, kernel: &crate::kernel::CubicSpline) -> f64 {
+        let (left, right) = (self.left, self.right);
+        let spacing = right.0 - left.0;
+        if !spacing.is_finite() || spacing <= 0.0 {
+            return 1.0;
+        }
+        let f = (x - left.0) / spacing;
+        let h = left.1 + f * (right.1 - left.1);
+        if spacing > 2.0 * h {
+            return 1.0;
+        }
+        let reach = (2.0 * h / spacing).ceil() as i32 + 1;
+        (-reach..=reach)
+            .map(|k| kernel.w(((k as f64 + f) * spacing).abs(), h) * spacing)
+            .sum()
     }
-    let kernel = sim.kernel();
-    let reach = (2.0 * h / spacing).ceil() as i32 + 1;
-    (-reach..=reach)
-        .map(|k| kernel.w(((k as f64 + f) * spacing).abs(), h) * spacing)
-        .sum()
 }
 
 /// One sample per gauge, in the scenario's order. `wet_depth_m` decides which part of a line
