@@ -731,15 +731,21 @@ mod tests {
         (sh > 0.0).then(|| (dm / sim.params.density_per_depth, mx / sh, my / sh))
     }
 
+    /// A scenario's simulation at t = 0, with a pool of `threads` to step it in.
+    fn simulation_of(json: &str, threads: usize) -> (Prepared, rayon::ThreadPool, Simulation) {
+        let prepared = prepare(&parse(json).unwrap(), FileAccess::Denied).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let sim = Simulation::from_scenario(&prepared, &pool).unwrap();
+        (prepared, pool, sim)
+    }
+
     /// The grids kept by scattering equal those of a brute-force kernel sum at every cell
     /// centre, step by step (to rounding: the sums run in another order).
     fn scatter_matches_gather(json: &str, steps: usize) {
-        let prepared = prepare(&parse(json).unwrap(), FileAccess::Denied).unwrap();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        let mut sim = Simulation::from_scenario(&prepared, &pool).unwrap();
+        let (prepared, pool, mut sim) = simulation_of(json, 2);
         let mut grids = ExtentGrids::new(&prepared, &sim);
         let mut reference = extent_grid(&prepared, &sim);
         let mut missed_by_search = 0.0f64;
@@ -820,12 +826,7 @@ mod tests {
             "terrain": {"plane": {"extent": [0, 20], "z0": 0.0}}, "manning": 0.0,
             "initial_water": [{"box": [0, 20], "depth": 0.8}],
             "numerics": {"particle_spacing_m": 0.1}}"#;
-        let prepared = prepare(&parse(json).unwrap(), FileAccess::Denied).unwrap();
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
-            .build()
-            .unwrap();
-        let mut sim = Simulation::from_scenario(&prepared, &pool).unwrap();
+        let (_, pool, mut sim) = simulation_of(json, 1);
         for _ in 0..20 {
             let dt = pool.install(|| sim.stable_dt());
             pool.install(|| sim.step(dt));
