@@ -94,7 +94,10 @@ impl LatticeSides {
         }
         let f = (x - left.0) / spacing;
         let h = left.1 + f * (right.1 - left.1);
-        if spacing > 2.0 * h {
+        // Far apart (no lattice), or so close that the sum is 1 to a few parts in a million
+        // (its swing falls as (s / π h)^4, 5e-6 at h = 8 s) and would take 2 h / s terms: two
+        // points can be that close, as a particle next to a wall is to its own ghost.
+        if spacing > 2.0 * h || h > 8.0 * spacing {
             return 1.0;
         }
         let reach = (2.0 * h / spacing).ceil() as i32 + 1;
@@ -816,6 +819,25 @@ mod tests {
         eprintln!(
             "depth missed by the neighbour search's candidates: at most {missed_by_search:e} m"
         );
+    }
+
+    /// The lattice sum through two points: the cubic spline's at h = 1.2 spacings (1.0018 at a
+    /// particle, 0.9992 midway), 1 where there is no lattice, and no endless sum where the two
+    /// points nearly coincide.
+    #[test]
+    fn lattice_sides_sum_the_kernel_over_their_lattice() {
+        let kernel = crate::kernel::CubicSpline::new(1);
+        let sides = |a: f64, b: f64, h: f64| LatticeSides {
+            left: (a, h),
+            right: (b, h),
+        };
+        let at_particle = sides(0.0, 1.0, 1.2).quadrature(0.0, &kernel);
+        let midway = sides(0.0, 1.0, 1.2).quadrature(0.5, &kernel);
+        assert!((at_particle - 1.0018004).abs() < 1e-7, "{at_particle}");
+        assert!((midway - 0.9992284).abs() < 1e-7, "{midway}");
+        assert_eq!(LatticeSides::NONE.quadrature(0.5, &kernel), 1.0);
+        assert_eq!(sides(0.0, 3.0, 1.2).quadrature(1.0, &kernel), 1.0);
+        assert_eq!(sides(0.0, 1e-12, 1.2).quadrature(0.0, &kernel), 1.0);
     }
 
     /// A 1D gauge in water of uniform depth reads that depth wherever it stands between the
