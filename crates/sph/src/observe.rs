@@ -9,10 +9,12 @@ use rayon::prelude::*;
 /// Depth (kernel sum over fluid and ghost particles, each with its own h) and Shepard-normalised
 /// velocity at a point. `None` where no particle's support covers the point (dry). In 1D the
 /// kernel sum is divided by the kernel's sum over the regular lattice through the two particles
-/// on either side of the point ([`lattice_quadrature_1d`]).
+/// on either side of the point, found in the same pass ([`LatticeSides::quadrature`]).
 pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64, f64)> {
     let kernel = sim.kernel();
+    let one_d = sim.params.dim == 1;
     let (mut depth_mass, mut shepard, mut mom_x, mut mom_y) = (0.0, 0.0, 0.0, 0.0);
+    let mut sides = LatticeSides::NONE;
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
@@ -24,10 +26,13 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
             shepard += volume * w;
             mom_x += volume * w * vx;
             mom_y += volume * w * vy;
+            if one_d {
+                sides.offer(x, sim.x[j], h);
+            }
         }
     });
-    let quadrature = if sim.params.dim == 1 && shepard > 0.0 {
-        lattice_quadrature_1d(sim, x)
+    let quadrature = if one_d && shepard > 0.0 {
+        sides.quadrature(x, &kernel)
     } else {
         1.0
     };
@@ -38,22 +43,6 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
             mom_y / shepard,
         )
     })
-}
-
-/// The sum Σ_k W((k + f) s, h) s of the kernel over a regular lattice of spacing s through
-/// the particles a and b on either side of x (f = (x − x_a) / s, h interpolated between theirs).
-/// A kernel sum at x over such a lattice of uniform depth d is d times this, not d: with
-/// h = 1.2 s it is 1.0018 at a particle and 0.9992 midway, so an undivided 1D gauge read a
-/// uniform flow up to 0.26 % off depending on where it stood between particles, whatever the
-/// spacing (the error floor of the Stoker and M1 runs; BENCHMARKS.md, session 14). 1 where
-/// there is no particle on one side (a wet/dry front) or the two are more than a support
-/// apart (no lattice to speak of): the plain kernel sum then tapers the depth as before.
-fn lattice_quadrature_1d(sim: &Simulation, x: f64) -> f64 {
-    let mut sides = LatticeSides::NONE;
-    sim.cells.for_each_candidate(x, 0.0, 0.0, |j| {
-        sides.offer(x, sim.x[j], sim.smoothing_length[j]);
-    });
-    sides.quadrature(x, &sim.kernel())
 }
 
 /// The nearest point on each side of a place x whose support covers it: (position, h) of the
@@ -85,7 +74,14 @@ impl LatticeSides {
         }
     }
 
-    /// [`lattice_quadrature_1d`] from the two sides.
+    /// The sum Σ_k W((k + f) s, h) s of the kernel over the regular lattice of spacing s
+    /// through the two sides a and b (f = (x − x_a) / s, h interpolated between theirs). A
+    /// kernel sum at x over such a lattice of uniform depth d is d times this, not d: with
+    /// h = 1.2 s it is 1.0018 at a particle and 0.9992 midway, so an undivided 1D gauge read a
+    /// uniform flow up to 0.26 % off depending on where it stood between particles, whatever
+    /// the spacing (the error floor of the Stoker and M1 runs; BENCHMARKS.md, session 14). 1
+    /// where there is no point on one side (a wet/dry front) or the two are more than a support
+    /// apart (no lattice to speak of): the plain kernel sum then tapers the depth as before.
     fn quadrature(&self, x: f64, kernel: &crate::kernel::CubicSpline) -> f64 {
         let (left, right) = (self.left, self.right);
         let spacing = right.0 - left.0;
