@@ -9,6 +9,7 @@
 
 use anyhow::Context;
 use floodsph_cases::metrics::median;
+use floodsph_results::PassWall;
 use floodsph_scenario::{prepare, FileAccess};
 use floodsph_sph::Simulation;
 use std::time::Instant;
@@ -76,6 +77,29 @@ struct Row {
     /// Median CPU time (all threads) per particle-step, ns.
     cpu_ns: Option<f64>,
     bytes_per_particle: Option<f64>,
+    /// Per pass, the median over the runs of its wall time per particle-step (ns).
+    pass_ns: Vec<f64>,
+}
+
+/// The step's passes, as [`PassWall`] names them (a throughput run has no outputs).
+const PASSES: [&str; 6] = [
+    "kick, drift",
+    "open boundaries",
+    "neighbours",
+    "density",
+    "velocity gradients",
+    "forces",
+];
+
+fn pass_seconds(w: &PassWall) -> [f64; 6] {
+    [
+        w.kick_drift_s,
+        w.open_boundaries_s,
+        w.neighbours_s,
+        w.density_s,
+        w.velocity_gradients_s,
+        w.forces_s,
+    ]
 }
 
 impl Row {
@@ -119,11 +143,14 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
             let mut cpus = Vec::with_capacity(repeats);
             let mut n = 0;
             let mut bytes = None;
+            let mut passes = Vec::with_capacity(repeats);
             for k in 0..repeats {
                 let before = status_bytes("VmRSS:");
                 let reset = reset_peak_rss();
                 let mut sim = Simulation::from_scenario(&prepared, &pool)?;
                 n = sim.particles();
+                // The construction evaluated the forces once: not a step.
+                let constructed = pass_seconds(&sim.pass_wall());
                 let started = Instant::now();
                 let cpu_before = process_cpu_s();
                 // All steps inside the pool, as `floodsph_sph::run` takes them: no hand-over
@@ -135,6 +162,10 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
                     }
                 });
                 walls.push(started.elapsed().as_secs_f64());
+                let stepped = pass_seconds(&sim.pass_wall());
+                passes.push(std::array::from_fn::<f64, 6, _>(|p| {
+                    stepped[p] - constructed[p]
+                }));
                 if let (Some(a), Some(b)) = (cpu_before, process_cpu_s()) {
                     cpus.push((b - a) * 1e9 / (n * steps) as f64);
                 }
@@ -157,6 +188,12 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
                 max_s,
                 cpu_ns: (cpus.len() == walls.len()).then(|| median(&cpus)),
                 bytes_per_particle: bytes,
+                pass_ns: (0..PASSES.len())
+                    .map(|p| {
+                        let of_pass: Vec<f64> = passes.iter().map(|r| r[p]).collect();
+                        median(&of_pass) * 1e9 / (n * steps) as f64
+                    })
+                    .collect(),
             };
             println!(
                 "| {} | {} | {} | {:.3} ({:.3}..{:.3}) | {:.3e} | {:.0} | {} | {} |",
@@ -174,6 +211,19 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
             );
             rows.push(row);
         }
+    }
+    // Where the step's time goes (the construction's evaluation left out).
+    println!("\nWall ns per particle-step by pass (medians over the runs):\n");
+    println!("| threads | particles | {} |", PASSES.join(" | "));
+    println!("|---|---|{}", "---|".repeat(PASSES.len()));
+    for row in &rows {
+        let cells: Vec<String> = row.pass_ns.iter().map(|ns| format!("{ns:.0}")).collect();
+        println!(
+            "| {} | {} | {} |",
+            row.threads,
+            row.particles,
+            cells.join(" | ")
+        );
     }
     // Speed-up from the fewest to the most threads, per particle count.
     if let (Some(&lo), Some(&hi)) = (threads.iter().min(), threads.iter().max()) {

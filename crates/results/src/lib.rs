@@ -57,6 +57,29 @@ pub struct Summary {
     pub particle_spacing_m: f64,
     pub threads: usize,
     pub volume: VolumeBalance,
+    /// *Extension.* Where `wall_s` went, pass by pass (absent in records from before it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_by_pass: Option<PassWall>,
+}
+
+/// Wall time (s) of a run spent in each pass of the solver's steps and in its outputs; what is
+/// left of `wall_s` is setup and bookkeeping between them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PassWall {
+    /// The half kicks (with friction), the drift (with the walls) and the velocity prediction.
+    pub kick_drift_s: f64,
+    /// Inflows, outflows, level and free edges: particles in and out, their buffers' state.
+    pub open_boundaries_s: f64,
+    /// Reordering along the cells, bed under each particle, ghosts, point index, neighbour lists.
+    pub neighbours_s: f64,
+    /// Density (Newton–Raphson on h) and the bed the forces balance against.
+    pub density_s: f64,
+    pub velocity_gradients_s: f64,
+    pub forces_s: f64,
+    /// The maximum-depth, arrival-time and maximum-velocity grids, after every step.
+    pub extent_grids_s: f64,
+    /// Gauges and the steady-state test at output times.
+    pub outputs_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -196,6 +219,19 @@ pub fn rfc3339(ms: i64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_summary_from_before_the_pass_split_still_reads() {
+        let old = r#"{"status":"completed","simulated_s":10,"wall_s":1.5,"steps":40,
+            "particles_max":100,"particles_final":100,"particles_lost":0,
+            "particle_steps_per_s":2666.7,"particle_spacing_m":0.5,"threads":2,
+            "volume":{"initial_m3":1,"inflow_m3":0,"outflow_m3":0,"final_m3":1,"error_pct":0}}"#;
+        let summary: Summary = serde_json::from_str(old).expect("an older summary");
+        assert_eq!(summary.wall_by_pass, None);
+        // And a summary without it writes none.
+        let written = serde_json::to_string(&summary).unwrap();
+        assert!(!written.contains("wall_by_pass"), "{written}");
+    }
 
     #[test]
     fn numbers_read_back_exactly() {

@@ -17,7 +17,9 @@ mod walls;
 pub use sim::Pass;
 pub use sim::{Simulation, GRAVITY, WATER_DENSITY};
 
-use floodsph_results::{BoundaryVolume, GaugeSample, GaugeSeries, Grid, Summary, VolumeBalance};
+use floodsph_results::{
+    BoundaryVolume, GaugeSample, GaugeSeries, Grid, PassWall, Summary, VolumeBalance,
+};
 use floodsph_scenario::{Boundary, Prepared};
 use std::ops::ControlFlow;
 use std::time::Instant;
@@ -174,8 +176,12 @@ fn run_in_pool(
                 series.samples.push(s);
             }
         };
+    let before_grids = Instant::now();
     grids.update(&sim);
+    let mut extent_grids_s = before_grids.elapsed().as_secs_f64();
+    let before_outputs = Instant::now();
     record(&sim, 0.0, observer, &mut gauges);
+    let mut outputs_s = before_outputs.elapsed().as_secs_f64();
     let initial_volume = sim.volume_m3();
     let first_dt = sim.stable_dt();
     let mut status = if cancelled_settling {
@@ -209,7 +215,9 @@ fn run_in_pool(
             sim.step_towards(target, first_dt)?;
             particle_steps += sim.particles() as u64;
             particles_max = particles_max.max(sim.particles());
+            let before_grids = Instant::now();
             grids.update(&sim);
+            extent_grids_s += before_grids.elapsed().as_secs_f64();
             if sim.steps % 64 == 0 && sim.has_invalid_state() {
                 return Err(SolverError::Diverged {
                     t_s: sim.t,
@@ -239,19 +247,20 @@ fn run_in_pool(
                 reason: "a particle's state is not finite".into(),
             });
         }
+        let before_outputs = Instant::now();
         record(&sim, target, observer, &mut gauges);
         particles_lost = particles_lost.max(sim.particles_outside());
-        if let Some(m) = steady.as_mut() {
+        let now_steady = steady.as_mut().is_some_and(|m| {
             let samples: Vec<GaugeSample> = gauges
                 .iter()
                 .map(|g| *g.samples.last().expect("just recorded"))
                 .collect();
-            if m.record(target, sim.volume_m3(), sim.kinetic_energy_j(), &samples)
-                && target < duration
-            {
-                status = "steady";
-                break;
-            }
+            m.record(target, sim.volume_m3(), sim.kinetic_energy_j(), &samples)
+        });
+        outputs_s += before_outputs.elapsed().as_secs_f64();
+        if now_steady && target < duration {
+            status = "steady";
+            break;
         }
     }
     let wall_s = started.elapsed().as_secs_f64();
@@ -266,6 +275,11 @@ fn run_in_pool(
         particle_steps_per_s: particle_steps as f64 / wall_s.max(1e-9),
         particle_spacing_m: sim.params.spacing_m,
         threads: pool.current_num_threads(),
+        wall_by_pass: Some(PassWall {
+            extent_grids_s,
+            outputs_s,
+            ..sim.pass_wall()
+        }),
         volume: VolumeBalance {
             boundaries: sim
                 .open

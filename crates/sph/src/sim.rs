@@ -13,8 +13,10 @@ use crate::boundaries::{OpenBoundaries, PointState};
 use crate::kernel::{gradient_factor, CubicSpline};
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
+use floodsph_results::PassWall;
 use floodsph_scenario::{ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
+use std::time::Instant;
 
 pub const GRAVITY: f64 = 9.81;
 pub const WATER_DENSITY: f64 = 1000.0;
@@ -123,6 +125,8 @@ pub struct Simulation {
     list_radius: Vec<f64>,
     /// Steps left with wide lists.
     pub(crate) wide_search_steps: u32,
+    /// Wall time of each pass so far (the extent grids' and outputs' are the caller's).
+    pub(crate) pass_wall: PassWall,
     /// The continuity prediction of the fluid particles' density (the density pass's warm
     /// start), kept for a redone density pass.
     warm_density: Vec<f64>,
@@ -244,6 +248,7 @@ impl Simulation {
             search_radius: vec![0.0; n],
             list_radius: vec![0.0; n],
             wide_search_steps: 0,
+            pass_wall: PassWall::default(),
             warm_density: Vec::new(),
             widened_steps: 0,
             lists_pruned: false,
@@ -367,8 +372,10 @@ impl Simulation {
     /// Advance by `dt`.
     pub fn step(&mut self, dt: f64) {
         let half = 0.5 * dt;
+        let started = Instant::now();
         self.kick(half);
         self.drift(dt);
+        let drifted = Instant::now();
         let (t0, t1) = (self.t, self.t + dt);
         self.apply_open_boundaries(t0, t1);
         if !self.open.is_empty() {
@@ -377,12 +384,24 @@ impl Simulation {
             self.friction_radius_valid = false;
         }
         self.stage = self.open.stages(t1);
+        let opened = Instant::now();
         // Forces at the end of the step use the velocity predicted with the old acceleration.
         self.predict_velocity(half);
+        let predicted = Instant::now();
         self.evaluate(dt);
+        let evaluated = Instant::now();
         self.kick(half);
+        let wall = &mut self.pass_wall;
+        wall.kick_drift_s += (drifted - started + (predicted - opened)).as_secs_f64()
+            + evaluated.elapsed().as_secs_f64();
+        wall.open_boundaries_s += (opened - drifted).as_secs_f64();
         self.t += dt;
         self.steps += 1;
+    }
+
+    /// Wall time of each pass of the steps taken so far.
+    pub fn pass_wall(&self) -> PassWall {
+        self.pass_wall
     }
 
     /// v ← factor v for every fluid particle (the initial settling's damping).
@@ -490,12 +509,21 @@ impl Simulation {
     /// Reorder, make ghosts and neighbour lists, then density, velocity gradients and forces.
     fn evaluate(&mut self, dt: f64) {
         self.friction_radius_valid = false;
+        let started = Instant::now();
         self.prepare_neighbours(dt);
+        let listed = Instant::now();
         self.compute_density_widening();
         self.complete_force_bed();
+        let densities = Instant::now();
         self.compute_velocity_gradients();
+        let gradients = Instant::now();
         self.compute_forces();
         self.update_smoothing_floor();
+        let wall = &mut self.pass_wall;
+        wall.neighbours_s += (listed - started).as_secs_f64();
+        wall.density_s += (densities - listed).as_secs_f64();
+        wall.velocity_gradients_s += (gradients - densities).as_secs_f64();
+        wall.forces_s += gradients.elapsed().as_secs_f64();
     }
 
     /// The bed the forces balance the depth against, b̃_i = b_i + Σ_j m_j δ_ij W_ij / Σ_j m_j W_ij

@@ -321,3 +321,41 @@ fn a_run_stops_once_steady() {
     assert!((last.depth.unwrap() - 1.25).abs() < 0.01, "{last:?}");
     assert!(last.vx.unwrap().abs() < 0.01, "{last:?}");
 }
+
+/// The summary says where the run's wall time went: every pass of a run with an inflow took
+/// some, they are disjoint parts of `wall_s`, and together nearly all of it.
+#[test]
+fn the_summary_splits_the_wall_time_by_pass() {
+    let json = r#"{"version":1,"dimensions":2,"duration_s":30,
+        "terrain":{"plane":{"extent":[0,0,60,20],"z0":1.0,"slope_x":-0.005,"slope_y":0}},
+        "manning":0.02,
+        "boundaries":[{"type":"inflow","segment":[[0,5],[0,15]],"discharge":[[0,0],[10,4.0]]}],
+        "gauges":[{"name":"g","x":20,"y":10}],
+        "output":{"interval_s":5},
+        "numerics":{"particle_spacing_m":0.5}}"#;
+    let out = run(json, 2);
+    let wall = out
+        .summary
+        .wall_by_pass
+        .expect("a run's summary splits its wall time");
+    let passes = [
+        ("kick_drift_s", wall.kick_drift_s),
+        ("open_boundaries_s", wall.open_boundaries_s),
+        ("neighbours_s", wall.neighbours_s),
+        ("density_s", wall.density_s),
+        ("velocity_gradients_s", wall.velocity_gradients_s),
+        ("forces_s", wall.forces_s),
+        ("extent_grids_s", wall.extent_grids_s),
+        ("outputs_s", wall.outputs_s),
+    ];
+    for (name, s) in passes {
+        assert!(s > 0.0 && s.is_finite(), "{name}: {s}");
+    }
+    let total: f64 = passes.iter().map(|p| p.1).sum();
+    let wall_s = out.summary.wall_s;
+    assert!(total <= wall_s, "passes {total} s of a {wall_s} s run");
+    assert!(
+        total >= 0.5 * wall_s,
+        "passes {total} s of a {wall_s} s run"
+    );
+}
