@@ -20,6 +20,9 @@ const CELLS_PER_RADIUS: usize = 2;
 pub struct CellGrid {
     pub origin: [f64; 2],
     pub cell_size: f64,
+    /// 1 / cell_size: a query multiplies where it would divide (the scan is a hair wider than
+    /// its disc, so the rounding cannot drop a cell).
+    inv_cell_size: f64,
     pub nx: usize,
     pub ny: usize,
     /// Start of each cell's points in `points` (len nx * ny + 1).
@@ -94,6 +97,7 @@ impl CellGrid {
             size *= 1.5;
         }
         self.cell_size = size;
+        self.inv_cell_size = 1.0 / size;
         let cells = self.nx * self.ny;
         let mut cell_ids = std::mem::take(&mut self.cell_ids);
         cell_ids.resize(n, 0);
@@ -175,7 +179,8 @@ impl CellGrid {
         // A hair wider than the disc, so rounding cannot drop a cell it touches.
         let reach = reach * (1.0 + 1e-9);
         let (ox, oy, cs) = (self.origin[0], self.origin[1], self.cell_size);
-        let (lo, hi) = ((y - reach - oy) / cs, (y + reach - oy) / cs);
+        let per_cell = self.inv_cell_size;
+        let (lo, hi) = ((y - reach - oy) * per_cell, (y + reach - oy) * per_cell);
         if !(hi >= 0.0 && lo < self.ny as f64) {
             return;
         }
@@ -190,7 +195,7 @@ impl CellGrid {
                 0.0
             };
             let half = (reach * reach - gap * gap).max(0.0).sqrt() * (1.0 + 1e-9);
-            let (lo, hi) = ((x - half - ox) / cs, (x + half - ox) / cs);
+            let (lo, hi) = ((x - half - ox) * per_cell, (x + half - ox) * per_cell);
             if !(hi >= 0.0 && lo < self.nx as f64) {
                 continue;
             }
