@@ -184,7 +184,7 @@ impl CellGrid {
         if !(hi >= 0.0 && lo < self.ny as f64) {
             return;
         }
-        let (j0, j1) = (lo.max(0.0) as usize, (hi as usize).min(self.ny - 1));
+        let (j0, j1) = (cell_index(lo, self.ny - 1), cell_index(hi, self.ny - 1));
         for j in j0..=j1 {
             let (y0, y1) = (oy + j as f64 * cs, oy + (j + 1) as f64 * cs);
             let gap = if y < y0 {
@@ -199,7 +199,7 @@ impl CellGrid {
             if !(hi >= 0.0 && lo < self.nx as f64) {
                 continue;
             }
-            let (c0, c1) = (lo.max(0.0) as usize, (hi as usize).min(self.nx - 1));
+            let (c0, c1) = (cell_index(lo, self.nx - 1), cell_index(hi, self.nx - 1));
             let row = j * self.nx;
             let a = self.cell_start[row + c0] as usize;
             let b = self.cell_start[row + c1 + 1] as usize;
@@ -240,6 +240,19 @@ impl CellGrid {
                 f(p as usize);
             }
         }
+    }
+}
+
+/// The cell of coordinate `f` (in cells) clamped to 0..=last: `(f.max(0.0) as usize).min(last)`,
+/// the same cell, through an i32 (a float converts to usize, and `f64::max` handles NaN, in
+/// several instructions more: a tenth of a query's).
+#[inline(always)]
+fn cell_index(f: f64, last: usize) -> usize {
+    let c = f as i32;
+    if c <= 0 {
+        0
+    } else {
+        (c as usize).min(last)
     }
 }
 
