@@ -32,14 +32,16 @@ pub struct CellGrid {
     /// Scratch: the cell of each point, then the fill position of each cell.
     cell_ids: Vec<u32>,
     fill: Vec<u32>,
-    /// Coordinates and query radius of `points`, in the same order (filled by [`PointIndex`]:
-    /// the radius it was built with, or a smaller one from [`PointIndex::set_query_radius`]):
-    /// a query streams through them instead of gathering from the particle arrays.
+    /// Coordinates and squared query radius of `points`, in the same order (filled by
+    /// [`PointIndex`]: the radius it was built with, or a smaller one from
+    /// [`PointIndex::set_query_radius`]): a query streams through them instead of gathering
+    /// from the particle arrays, and compares squares (max(r, r_j)² = max(r², r_j²), the same
+    /// bits, one product fewer per candidate).
     sorted_x: Vec<f64>,
     sorted_y: Vec<f64>,
-    sorted_radius: Vec<f64>,
-    /// The largest of `sorted_radius`: a query need not reach farther than this or its own
-    /// radius.
+    sorted_radius2: Vec<f64>,
+    /// The largest query radius of `points`: a query need not reach farther than this or its
+    /// own radius.
     largest_radius: f64,
 }
 
@@ -147,18 +149,18 @@ impl CellGrid {
     }
 
     fn fill_radius(&mut self, radius: &[f64]) {
-        self.sorted_radius.clear();
-        self.sorted_radius.par_extend(
+        self.sorted_radius2.clear();
+        self.sorted_radius2.par_extend(
             self.points
                 .par_iter()
                 .with_min_len(4096)
-                .map(|&p| radius[p as usize]),
+                .map(|&p| radius[p as usize] * radius[p as usize]),
         );
         self.largest_radius = self
-            .sorted_radius
+            .points
             .par_iter()
             .with_min_len(4096)
-            .cloned()
+            .map(|&p| radius[p as usize])
             .reduce(|| 0.0, f64::max);
     }
 
@@ -178,6 +180,7 @@ impl CellGrid {
     ) {
         // A hair wider than the disc, so rounding cannot drop a cell it touches.
         let reach = reach * (1.0 + 1e-9);
+        let r2 = r * r;
         let (ox, oy, cs) = (self.origin[0], self.origin[1], self.cell_size);
         let per_cell = self.inv_cell_size;
         let (lo, hi) = ((y - reach - oy) * per_cell, (y + reach - oy) * per_cell);
@@ -206,7 +209,7 @@ impl CellGrid {
             let candidates = self.sorted_x[a..b]
                 .iter()
                 .zip(&self.sorted_y[a..b])
-                .zip(&self.sorted_radius[a..b])
+                .zip(&self.sorted_radius2[a..b])
                 .zip(&self.points[a..b]);
             let need = *used + (b - a);
             if need > out.len() {
@@ -215,11 +218,11 @@ impl CellGrid {
             }
             let slots = &mut out[*used..need];
             let mut hits = 0;
-            for (((&xj, &yj), &rj), &p) in candidates {
+            for (((&xj, &yj), &rj2), &p) in candidates {
                 let (dx, dy) = (x - xj, y - yj);
-                let reach = if rj > r { rj } else { r };
+                let reach2 = if rj2 > r2 { rj2 } else { r2 };
                 slots[hits] = p;
-                hits += (dx * dx + dy * dy < reach * reach) as usize;
+                hits += (dx * dx + dy * dy < reach2) as usize;
             }
             *used += hits;
         }
