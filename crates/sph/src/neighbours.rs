@@ -248,7 +248,7 @@ impl CellGrid {
 
 /// The cell of coordinate `f` (in cells) clamped to 0..=last: `(f.max(0.0) as usize).min(last)`,
 /// the same cell, through an i32 (a float converts to usize, and `f64::max` handles NaN, in
-/// several instructions more: a tenth of a query's).
+/// several instructions more: 7 % of the list building's).
 #[inline(always)]
 fn cell_index(f: f64, last: usize) -> usize {
     let c = f as i32;
