@@ -174,7 +174,67 @@ pub enum Domain {
         xmax: f64,
         ymax: f64,
     },
-    Cells(Grid),
+    Cells(CellDomain),
+}
+
+/// A DEM's domain: its cells and which of them are inside (not NODATA), one bit a cell. The
+/// drift asks for every particle every step; the DEM's values (11.5 MB for EA test 2) stay out of
+/// the caches, its 1.4e6 bits (180 KB) do not.
+#[derive(Debug, Clone)]
+pub struct CellDomain {
+    /// The DEM's geometry, without its values.
+    geometry: Grid,
+    /// Bit r · ncols + c for the cell at column c, row r from the south.
+    inside: Vec<u64>,
+}
+
+impl CellDomain {
+    pub fn of(g: &Grid) -> CellDomain {
+        let cells = g.ncols * g.nrows;
+        let mut inside = vec![0u64; cells.div_ceil(64)];
+        for r in 0..g.nrows {
+            for c in 0..g.ncols {
+                if !g.at(c, r).is_nan() {
+                    let k = r * g.ncols + c;
+                    inside[k / 64] |= 1 << (k % 64);
+                }
+            }
+        }
+        CellDomain {
+            geometry: Grid {
+                x0: g.x0,
+                y0: g.y0,
+                cell_size: g.cell_size,
+                ncols: g.ncols,
+                nrows: g.nrows,
+                values: Vec::new(),
+            },
+            inside,
+        }
+    }
+
+    /// Whether the cell at column c, row r from the south, lies on the grid and inside.
+    #[inline]
+    pub fn is_inside(&self, c: isize, r: isize) -> bool {
+        let g = &self.geometry;
+        if c < 0 || r < 0 || c as usize >= g.ncols || r as usize >= g.nrows {
+            return false;
+        }
+        let k = r as usize * g.ncols + c as usize;
+        (self.inside[k / 64] >> (k % 64)) & 1 == 1
+    }
+
+    /// As [`Grid::contains`] on the DEM: the same cell, the same answer.
+    #[inline]
+    pub fn contains(&self, x: f64, y: f64) -> bool {
+        self.geometry
+            .cell_of(x, y)
+            .is_some_and(|(c, r)| self.is_inside(c as isize, r as isize))
+    }
+
+    pub fn geometry(&self) -> &Grid {
+        &self.geometry
+    }
 }
 
 impl Domain {
@@ -204,7 +264,7 @@ impl Domain {
                 xmin: g.x0,
                 xmax: g.xmax(),
             },
-            Bed::Grid(g) => Domain::Cells(g.clone()),
+            Bed::Grid(g) => Domain::Cells(CellDomain::of(g)),
         }
     }
 
@@ -231,7 +291,10 @@ impl Domain {
                 xmax,
                 ymax,
             } => [*xmin, *ymin, *xmax, *ymax],
-            Domain::Cells(g) => [g.x0, g.y0, g.xmax(), g.ymax()],
+            Domain::Cells(cells) => {
+                let g = cells.geometry();
+                [g.x0, g.y0, g.xmax(), g.ymax()]
+            }
         }
     }
 }
@@ -326,10 +389,10 @@ impl Walls {
                     boundary: 0,
                 },
             ],
-            Domain::Cells(g) => grid_walls(g),
+            Domain::Cells(cells) => grid_walls(cells),
         };
         let piece = match domain {
-            Domain::Cells(g) => g.cell_size,
+            Domain::Cells(cells) => cells.geometry().cell_size,
             _ => f64::INFINITY,
         };
         let segments = split_open(segments, open, piece);
@@ -748,14 +811,9 @@ fn chessboard_distance(nx: usize, ny: usize, occupied: impl Fn(usize) -> bool) -
 
 /// Wall segments along the edges between cells inside the domain and cells outside it (or the
 /// grid's edge), merged into maximal straight runs. Normals point into the fluid.
-fn grid_walls(g: &Grid) -> Vec<Segment> {
-    let inside = |c: isize, r: isize| -> bool {
-        c >= 0
-            && r >= 0
-            && (c as usize) < g.ncols
-            && (r as usize) < g.nrows
-            && !g.at(c as usize, r as usize).is_nan()
-    };
+fn grid_walls(cells: &CellDomain) -> Vec<Segment> {
+    let inside = |c: isize, r: isize| cells.is_inside(c, r);
+    let g = cells.geometry();
     let cs = g.cell_size;
     let mut segments = Vec::new();
     // Horizontal edges at y = y0 + r cs, between row r-1 (below) and row r (above).
@@ -872,10 +930,10 @@ mod tests {
             nrows: 3,
             values,
         };
-        let segs = grid_walls(&g);
+        let segs = grid_walls(&CellDomain::of(&g));
         // Outer boundary: 4 straight walls; the hole: 4 walls.
         assert_eq!(segs.len(), 8, "{segs:?}");
-        let w = Walls::of(&Domain::Cells(g), 1.0, &[]);
+        let w = Walls::of(&Domain::Cells(CellDomain::of(&g)), 1.0, &[]);
         let m = w.constrain(0.5, 1.5, 1.2, 1.5, 1.0, 0.0);
         assert!((m.x - 0.8).abs() < 1e-12 && m.y == 1.5);
     }
@@ -981,7 +1039,7 @@ mod tests {
             nrows,
             values,
         };
-        let w = Walls::of(&Domain::Cells(g), 1.0, &[]);
+        let w = Walls::of(&Domain::Cells(CellDomain::of(&g)), 1.0, &[]);
         let Walls::Plan(p) = &w else { unreachable!() };
         assert!(p.segments.len() > 40, "{}", p.segments.len());
         let (mut binned, mut direct) = (0, 0);
