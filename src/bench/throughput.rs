@@ -81,25 +81,10 @@ struct Row {
     pass_ns: Vec<f64>,
 }
 
-/// The step's passes, as [`PassWall`] names them (a throughput run has no outputs).
-const PASSES: [&str; 6] = [
-    "kick, drift",
-    "open boundaries",
-    "neighbours",
-    "density",
-    "velocity gradients",
-    "forces",
-];
-
-fn pass_seconds(w: &PassWall) -> [f64; 6] {
-    [
-        w.kick_drift_s,
-        w.open_boundaries_s,
-        w.neighbours_s,
-        w.density_s,
-        w.velocity_gradients_s,
-        w.forces_s,
-    ]
+/// The step's passes' wall seconds (a throughput run has no outputs), as [`PassWall`] names
+/// them.
+fn pass_seconds(w: &PassWall) -> Vec<f64> {
+    w.step_passes().iter().map(|&(_, s)| s).collect()
 }
 
 impl Row {
@@ -163,9 +148,13 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
                 });
                 walls.push(started.elapsed().as_secs_f64());
                 let stepped = pass_seconds(&sim.pass_wall());
-                passes.push(std::array::from_fn::<f64, 6, _>(|p| {
-                    stepped[p] - constructed[p]
-                }));
+                passes.push(
+                    stepped
+                        .iter()
+                        .zip(&constructed)
+                        .map(|(after, before)| after - before)
+                        .collect::<Vec<f64>>(),
+                );
                 if let (Some(a), Some(b)) = (cpu_before, process_cpu_s()) {
                     cpus.push((b - a) * 1e9 / (n * steps) as f64);
                 }
@@ -188,7 +177,7 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
                 max_s,
                 cpu_ns: (cpus.len() == walls.len()).then(|| median(&cpus)),
                 bytes_per_particle: bytes,
-                pass_ns: (0..PASSES.len())
+                pass_ns: (0..passes.first().map_or(0, Vec::len))
                     .map(|p| {
                         let of_pass: Vec<f64> = passes.iter().map(|r| r[p]).collect();
                         median(&of_pass) * 1e9 / (n * steps) as f64
@@ -214,8 +203,13 @@ pub fn run(args: &ThroughputArgs) -> anyhow::Result<()> {
     }
     // Where the step's time goes (the construction's evaluation left out).
     println!("\nWall ns per particle-step by pass (medians over the runs):\n");
-    println!("| threads | particles | {} |", PASSES.join(" | "));
-    println!("|---|---|{}", "---|".repeat(PASSES.len()));
+    let names: Vec<&str> = PassWall::default()
+        .step_passes()
+        .iter()
+        .map(|&(name, _)| name.trim_end_matches("_s"))
+        .collect();
+    println!("| threads | particles | {} |", names.join(" | "));
+    println!("|---|---|{}", "---|".repeat(names.len()));
     for row in &rows {
         let cells: Vec<String> = row.pass_ns.iter().map(|ns| format!("{ns:.0}")).collect();
         println!(

@@ -82,6 +82,39 @@ pub struct PassWall {
     pub outputs_s: f64,
 }
 
+impl PassWall {
+    /// Every part, each with its field's name: the step's passes, then the run's outputs. (The
+    /// pattern names every field, so a new one cannot be left out.)
+    pub fn parts(&self) -> [(&'static str, f64); 8] {
+        let PassWall {
+            kick_drift_s,
+            open_boundaries_s,
+            neighbours_s,
+            density_s,
+            velocity_gradients_s,
+            forces_s,
+            extent_grids_s,
+            outputs_s,
+        } = *self;
+        [
+            ("kick_drift_s", kick_drift_s),
+            ("open_boundaries_s", open_boundaries_s),
+            ("neighbours_s", neighbours_s),
+            ("density_s", density_s),
+            ("velocity_gradients_s", velocity_gradients_s),
+            ("forces_s", forces_s),
+            ("extent_grids_s", extent_grids_s),
+            ("outputs_s", outputs_s),
+        ]
+    }
+
+    /// The passes of a step, the solver's own timing (the first six of [`Self::parts`]).
+    pub fn step_passes(&self) -> [(&'static str, f64); 6] {
+        let [a, b, c, d, e, f, _, _] = self.parts();
+        [a, b, c, d, e, f]
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct VolumeBalance {
     pub initial_m3: f64,

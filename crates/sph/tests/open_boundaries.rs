@@ -338,16 +338,7 @@ fn the_summary_splits_the_wall_time_by_pass() {
         .summary
         .wall_by_pass
         .expect("a run's summary splits its wall time");
-    let passes = [
-        ("kick_drift_s", wall.kick_drift_s),
-        ("open_boundaries_s", wall.open_boundaries_s),
-        ("neighbours_s", wall.neighbours_s),
-        ("density_s", wall.density_s),
-        ("velocity_gradients_s", wall.velocity_gradients_s),
-        ("forces_s", wall.forces_s),
-        ("extent_grids_s", wall.extent_grids_s),
-        ("outputs_s", wall.outputs_s),
-    ];
+    let passes = wall.parts();
     for (name, s) in passes {
         assert!(s > 0.0 && s.is_finite(), "{name}: {s}");
     }
