@@ -27,7 +27,8 @@ fn plane_2d() -> Value {
                     { "name": "XS1", "segment": [[70, 0], [70, 50]] } ],
         "output": { "interval_s": 5.0, "wet_depth_m": 0.01, "extent_cell_size_m": 2.0 },
         "numerics": { "particle_spacing_m": 1.0, "cfl": 0.4, "smoothing_ratio": 1.2,
-                      "min_friction_depth_m": 0.05, "stabilization": "artificial_viscosity" }
+                      "min_friction_depth_m": 0.05, "stabilization": "artificial_viscosity",
+                      "kernel": "wendland_c2" }
     })
 }
 
@@ -143,6 +144,16 @@ fn the_base_scenarios_are_valid() {
     assert_eq!(p.output_interval_s, 5.0);
     assert_eq!(p.channel_width_m, 1.0);
     assert_eq!(p.manning, ManningField::Uniform(0.03));
+    assert_eq!(p.scenario.numerics.kernel(), KernelShape::WendlandC2);
+    assert_eq!(
+        load(&channel_1d().to_string())
+            .unwrap()
+            .scenario
+            .numerics
+            .kernel(),
+        KernelShape::CubicSpline,
+        "default"
+    );
     assert_eq!(p.bed.elevation(10.0, 5.0), Some(10.0 - 0.01));
     assert_eq!(p.bed.elevation(101.0, 5.0), None);
     assert!(matches!(
@@ -366,6 +377,11 @@ fn wrong_types_name_what_was_expected() {
         &with(plane_2d(), &[("/numerics/stabilization", json!("magic"))]),
         "numerics.stabilization",
         "unknown variant `magic`",
+    );
+    assert_refused(
+        &with(plane_2d(), &[("/numerics/kernel", json!("gaussian"))]),
+        "numerics.kernel",
+        "unknown variant `gaussian`",
     );
     assert_refused(
         &with(plane_2d(), &[("/initial_water", json!({}))]),

@@ -206,6 +206,15 @@ pub enum Stabilization {
     ArtificialViscosity,
 }
 
+/// `numerics.kernel`: the smoothing kernel (an extension of the format).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KernelShape {
+    #[default]
+    CubicSpline,
+    WendlandC2,
+}
+
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Numerics {
@@ -219,6 +228,9 @@ pub struct Numerics {
     pub min_friction_depth_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stabilization: Option<Stabilization>,
+    /// The smoothing kernel (an extension of the format).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kernel: Option<KernelShape>,
     /// Stop before `duration_s` once the flow is steady (an extension of the format).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stop_when_steady: Option<SteadyStop>,
@@ -251,6 +263,9 @@ impl Numerics {
     }
     pub fn stabilization(&self) -> Stabilization {
         self.stabilization.unwrap_or_default()
+    }
+    pub fn kernel(&self) -> KernelShape {
+        self.kernel.unwrap_or_default()
     }
 }
 

@@ -1,20 +1,53 @@
-//! The cubic-spline kernel with support 2h, in 1D and 2D.
+//! The smoothing kernels, support 2h, in 1D and 2D: the cubic spline (the default, as in
+//! SWE-SPHysics) and the Wendland C2 kernel (`numerics.kernel`).
+//!
+//! Why two: at the wide supports some scenes need (smoothing ratios of 1.6 and more) the cubic
+//! spline's gradient vanishes near r = 2h/3 and its particles pair up: a regular lattice breaks
+//! up even at rest (a closed basin at 1.6 within 1,000 s). The Wendland C2 kernel's Fourier
+//! transform is positive, so it has no pairing instability at any support (Dehnen & Aly 2012),
+//! and the water keeps an even arrangement. That is what a 2D level edge's trail needs in a long
+//! M1 run (BENCHMARKS.md, session 16).
+
+use floodsph_scenario::KernelShape;
 
 /// Kernel of dimension `dim` (1 or 2).
 #[derive(Debug, Clone, Copy)]
-pub struct CubicSpline {
+pub struct Kernel {
     dim: u8,
     sigma: f64,
+    shape: Shape,
 }
 
-impl CubicSpline {
-    pub fn new(dim: u8) -> Self {
-        let sigma = if dim == 1 {
-            2.0 / 3.0
-        } else {
-            10.0 / (7.0 * std::f64::consts::PI)
+/// The kernel's shape and dimension in one (each has its own polynomial).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Shape {
+    CubicSpline,
+    Wendland1d,
+    Wendland2d,
+}
+
+impl Kernel {
+    pub fn new(dim: u8, shape: KernelShape) -> Self {
+        let (shape, sigma) = match (shape, dim) {
+            (KernelShape::CubicSpline, 1) => (Shape::CubicSpline, 2.0 / 3.0),
+            (KernelShape::CubicSpline, _) => {
+                (Shape::CubicSpline, 10.0 / (7.0 * std::f64::consts::PI))
+            }
+            (KernelShape::WendlandC2, 1) => (Shape::Wendland1d, 5.0 / 8.0),
+            (KernelShape::WendlandC2, _) => (Shape::Wendland2d, 7.0 / (4.0 * std::f64::consts::PI)),
         };
-        CubicSpline { dim, sigma }
+        Kernel { dim, sigma, shape }
+    }
+
+    /// The cubic spline (the default kernel).
+    #[cfg(test)]
+    pub fn cubic_spline(dim: u8) -> Self {
+        Kernel::new(dim, KernelShape::CubicSpline)
+    }
+
+    #[inline]
+    pub fn shape(&self) -> Shape {
+        self.shape
     }
 
     #[inline]
@@ -30,13 +63,25 @@ impl CubicSpline {
     #[inline]
     pub fn w(&self, r: f64, h: f64) -> f64 {
         let q = r / h;
-        let f = if q <= 1.0 {
-            1.0 - 1.5 * q * q + 0.75 * q * q * q
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            0.25 * t * t * t
-        } else {
-            0.0
+        let f = match self.shape {
+            Shape::CubicSpline => {
+                if q <= 1.0 {
+                    1.0 - 1.5 * q * q + 0.75 * q * q * q
+                } else if q < 2.0 {
+                    let t = 2.0 - q;
+                    0.25 * t * t * t
+                } else {
+                    0.0
+                }
+            }
+            Shape::Wendland1d => {
+                let t = (1.0 - 0.5 * q).max(0.0);
+                t * t * t * (1.5 * q + 1.0)
+            }
+            Shape::Wendland2d => {
+                let t = (1.0 - 0.5 * q).max(0.0);
+                t * t * t * t * (2.0 * q + 1.0)
+            }
         };
         self.norm(h) * f
     }
@@ -45,33 +90,60 @@ impl CubicSpline {
     #[cfg(test)]
     pub fn dw_dr(&self, r: f64, h: f64) -> f64 {
         let q = r / h;
-        let f = if q <= 1.0 {
-            -3.0 * q + 2.25 * q * q
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            -0.75 * t * t
-        } else {
-            0.0
+        let f = match self.shape {
+            Shape::CubicSpline => {
+                if q <= 1.0 {
+                    -3.0 * q + 2.25 * q * q
+                } else if q < 2.0 {
+                    let t = 2.0 - q;
+                    -0.75 * t * t
+                } else {
+                    0.0
+                }
+            }
+            Shape::Wendland1d => {
+                let t = (1.0 - 0.5 * q).max(0.0);
+                -3.0 * q * t * t
+            }
+            Shape::Wendland2d => {
+                let t = (1.0 - 0.5 * q).max(0.0);
+                -5.0 * q * t * t * t
+            }
         };
         self.norm(h) / h * f
     }
 
-    /// W and ∂W/∂r together (one branch).
-    #[cfg(test)]
-    pub fn w_and_dw(&self, r: f64, h: f64) -> (f64, f64) {
-        let q = r / h;
-        let n = self.norm(h);
-        if q <= 1.0 {
-            (
-                n * (1.0 - 1.5 * q * q + 0.75 * q * q * q),
-                n / h * (-3.0 * q + 2.25 * q * q),
-            )
-        } else if q < 2.0 {
-            let t = 2.0 - q;
-            (n * 0.25 * t * t * t, n / h * (-0.75 * t * t))
-        } else {
-            (0.0, 0.0)
+    /// Where dry ground cuts a point's kernel off along a straight edge through it, the
+    /// distance (in units of h) at which the force pass puts the missing ground: the centroid
+    /// of the missing half weighted by the kernel gradient's component across the edge (what
+    /// that half would push with). 1D: ∫ q |W'| dq / ∫ |W'| dq over [0, 2]; 2D:
+    /// (π/4) ∫ q² |W'| dq / ∫ q |W'| dq. The cubic spline's is 0.75 in 1D and 0.73 in 2D, and
+    /// kept at 0.75 for both (as it always was); the Wendland kernel's, 0.80 and 0.67, is
+    /// integrated.
+    pub fn half_cut_centroid(&self) -> f64 {
+        if self.shape == Shape::CubicSpline {
+            return 0.75;
         }
+        let samples = 20_000;
+        let (mut moment, mut weight) = (0.0, 0.0);
+        for k in 0..samples {
+            let q = 2.0 * (k as f64 + 0.5) / samples as f64;
+            let g = self.dw_dr_unit(q).abs();
+            let shell = if self.dim == 1 { 1.0 } else { q };
+            moment += q * g * shell;
+            weight += g * shell;
+        }
+        let angular = if self.dim == 1 {
+            1.0
+        } else {
+            std::f64::consts::FRAC_PI_4
+        };
+        angular * moment / weight
+    }
+
+    /// ∂W/∂r at h = 1.
+    fn dw_dr_unit(&self, q: f64) -> f64 {
+        self.at(1.0).w_and_dw(q).1
     }
 }
 
@@ -84,9 +156,10 @@ pub struct KernelAt {
     w_norm: f64,
     /// σ / h^(D+1).
     dw_norm: f64,
+    shape: Shape,
 }
 
-impl CubicSpline {
+impl Kernel {
     /// The kernel at smoothing length `h`.
     #[inline]
     pub fn at(&self, h: f64) -> KernelAt {
@@ -100,6 +173,7 @@ impl CubicSpline {
             inv_h,
             w_norm,
             dw_norm: w_norm * inv_h,
+            shape: self.shape,
         }
     }
 }
@@ -108,34 +182,55 @@ impl KernelAt {
     /// W and ∂W/∂r at distance r (zero outside the support: W is +0 there, ∂W/∂r ±0, which
     /// leave a sum unchanged, so a pair loop needs no support test of its own: the outer piece
     /// is taken with 2 − q floored at 0). Each piece is the same expression as in
-    /// [`CubicSpline::w`], so the same bits.
+    /// [`Kernel::w`], so the same bits.
     ///
-    /// (Selecting the piece without a branch, `std::hint::select_unpredictable`, removed half
-    /// the simulated mispredictions of the pair loops but cost 6 % more instructions per step
-    /// and measured slower: 2,314 against 2,188 CPU ns per particle-step.)
+    /// (Selecting the cubic spline's piece without a branch, `std::hint::select_unpredictable`,
+    /// removed half the simulated mispredictions of the pair loops but cost 6 % more
+    /// instructions per step and measured slower: 2,314 against 2,188 CPU ns per particle-step.
+    /// The shape's branch is the same for every pair of a run.)
     #[inline(always)]
     pub fn w_and_dw(&self, r: f64) -> (f64, f64) {
         let q = r * self.inv_h;
-        let t = (2.0 - q).max(0.0);
-        let inner = (
-            self.w_norm * (1.0 - q * q * (1.5 - 0.75 * q)),
-            self.dw_norm * (q * (2.25 * q - 3.0)),
-        );
-        let outer = (
-            self.w_norm * 0.25 * t * t * t,
-            self.dw_norm * (-0.75 * t * t),
-        );
-        if q <= 1.0 {
-            inner
-        } else {
-            outer
+        match self.shape {
+            Shape::CubicSpline => {
+                let t = (2.0 - q).max(0.0);
+                let inner = (
+                    self.w_norm * (1.0 - q * q * (1.5 - 0.75 * q)),
+                    self.dw_norm * (q * (2.25 * q - 3.0)),
+                );
+                let outer = (
+                    self.w_norm * 0.25 * t * t * t,
+                    self.dw_norm * (-0.75 * t * t),
+                );
+                if q <= 1.0 {
+                    inner
+                } else {
+                    outer
+                }
+            }
+            Shape::Wendland1d => {
+                let t = (1.0 - 0.5 * q).max(0.0);
+                let t2 = t * t;
+                (
+                    self.w_norm * t2 * t * (1.5 * q + 1.0),
+                    self.dw_norm * (-3.0 * q * t2),
+                )
+            }
+            Shape::Wendland2d => {
+                let t = (1.0 - 0.5 * q).max(0.0);
+                let t3 = t * t * t;
+                (
+                    self.w_norm * t3 * t * (2.0 * q + 1.0),
+                    self.dw_norm * (-5.0 * q * t3),
+                )
+            }
         }
     }
 
     /// ∂W/∂r / r at distance r > 0 (zero outside the support): the factor of x_ij in ∇W.
     #[inline(always)]
     pub fn dw_dr_over_r(&self, r: f64, inv_r: f64) -> f64 {
-        gradient_factor(self.inv_h, self.dw_norm, r, inv_r)
+        gradient_factor(self.shape, self.inv_h, self.dw_norm, r, inv_r)
     }
 
     /// 1 / h.
@@ -151,16 +246,58 @@ impl KernelAt {
     }
 }
 
+/// [`Shape`] as a constant, for pair loops compiled once per kernel (see [`gradient_factor_of`]).
+pub const CUBIC_SPLINE: u8 = 0;
+pub const WENDLAND_1D: u8 = 1;
+pub const WENDLAND_2D: u8 = 2;
+
+impl Shape {
+    const fn of_code(code: u8) -> Shape {
+        match code {
+            CUBIC_SPLINE => Shape::CubicSpline,
+            WENDLAND_1D => Shape::Wendland1d,
+            _ => Shape::Wendland2d,
+        }
+    }
+}
+
 /// ∂W/∂r / r at distance r > 0 from the two factors of [`KernelAt`] (1 / h and σ / h^(D+1)),
 /// for pair loops that keep those factors per point instead of dividing by every neighbour's h.
 /// Zero (±0) outside the support (see [`KernelAt::w_and_dw`]).
 #[inline(always)]
-pub fn gradient_factor(inv_h: f64, dw_norm: f64, r: f64, inv_r: f64) -> f64 {
+pub fn gradient_factor(shape: Shape, inv_h: f64, dw_norm: f64, r: f64, inv_r: f64) -> f64 {
+    match shape {
+        Shape::CubicSpline => gradient_factor_of::<CUBIC_SPLINE>(inv_h, dw_norm, r, inv_r),
+        Shape::Wendland1d => gradient_factor_of::<WENDLAND_1D>(inv_h, dw_norm, r, inv_r),
+        Shape::Wendland2d => gradient_factor_of::<WENDLAND_2D>(inv_h, dw_norm, r, inv_r),
+    }
+}
+
+/// [`gradient_factor`] for a shape fixed at compile time: the force pass, two of these per
+/// pair, is compiled once per kernel (a shape read per pair cost it 6.6 % more instructions).
+#[inline(always)]
+pub fn gradient_factor_of<const SHAPE: u8>(inv_h: f64, dw_norm: f64, r: f64, inv_r: f64) -> f64 {
     let q = r * inv_h;
-    let t = (2.0 - q).max(0.0);
-    let inner = q * (2.25 * q - 3.0);
-    let outer = -0.75 * t * t;
-    let f = if q <= 1.0 { inner } else { outer };
+    let f = match Shape::of_code(SHAPE) {
+        Shape::CubicSpline => {
+            let t = (2.0 - q).max(0.0);
+            let inner = q * (2.25 * q - 3.0);
+            let outer = -0.75 * t * t;
+            if q <= 1.0 {
+                inner
+            } else {
+                outer
+            }
+        }
+        Shape::Wendland1d => {
+            let t = (1.0 - 0.5 * q).max(0.0);
+            -3.0 * q * t * t
+        }
+        Shape::Wendland2d => {
+            let t = (1.0 - 0.5 * q).max(0.0);
+            -5.0 * q * t * t * t
+        }
+    };
     dw_norm * f * inv_r
 }
 
@@ -168,8 +305,9 @@ pub fn gradient_factor(inv_h: f64, dw_norm: f64, r: f64, inv_r: f64) -> f64 {
 mod tests {
     use super::*;
 
-    fn integrate(dim: u8) -> f64 {
-        let k = CubicSpline::new(dim);
+    const SHAPES: [KernelShape; 2] = [KernelShape::CubicSpline, KernelShape::WendlandC2];
+
+    fn integrate(k: &Kernel, dim: u8) -> f64 {
         let h = 0.7;
         let n = 4000;
         let dr = 2.0 * h / n as f64;
@@ -188,32 +326,79 @@ mod tests {
 
     #[test]
     fn normalised_in_1d_and_2d() {
-        assert!((integrate(1) - 1.0).abs() < 1e-6);
-        assert!((integrate(2) - 1.0).abs() < 1e-6);
+        for shape in SHAPES {
+            for dim in [1, 2] {
+                let k = Kernel::new(dim, shape);
+                assert!((integrate(&k, dim) - 1.0).abs() < 1e-6, "{shape:?} {dim}");
+                // Compact support 2h, continuous to zero there.
+                assert_eq!(k.w(2.0, 1.0), 0.0);
+                assert!(k.w(1.999, 1.0) < 1e-6 * k.w(0.0, 1.0));
+            }
+        }
     }
 
     #[test]
     fn derivative_matches_finite_difference() {
-        for dim in [1, 2] {
-            let k = CubicSpline::new(dim);
-            for r in [0.1, 0.5, 0.99, 1.01, 1.5, 1.9] {
-                let e = 1e-6;
-                let fd = (k.w(r + e, 1.0) - k.w(r - e, 1.0)) / (2.0 * e);
-                assert!((fd - k.dw_dr(r, 1.0)).abs() < 1e-6, "dim {dim} r {r}");
-                let (w, dw) = k.w_and_dw(r, 1.0);
-                assert!((w - k.w(r, 1.0)).abs() < 1e-15 && (dw - k.dw_dr(r, 1.0)).abs() < 1e-15);
-                for h in [0.37, 1.0, 2.9] {
-                    let at = k.at(h);
-                    let (w, dw) = at.w_and_dw(r * h);
-                    let scale = k.w(0.0, h);
+        for shape in SHAPES {
+            for dim in [1, 2] {
+                let k = Kernel::new(dim, shape);
+                for r in [0.1, 0.5, 0.99, 1.01, 1.5, 1.9] {
+                    let e = 1e-6;
+                    let fd = (k.w(r + e, 1.0) - k.w(r - e, 1.0)) / (2.0 * e);
                     assert!(
-                        (w - k.w(r * h, h)).abs() < 1e-14 * scale,
-                        "dim {dim} r {r} h {h}"
+                        (fd - k.dw_dr(r, 1.0)).abs() < 1e-6,
+                        "{shape:?} dim {dim} r {r}"
                     );
-                    assert!((dw - k.dw_dr(r * h, h)).abs() < 1e-14 * scale / h);
-                    let f = at.dw_dr_over_r(r * h, 1.0 / (r * h));
-                    assert!((f - k.dw_dr(r * h, h) / (r * h)).abs() < 1e-14 * scale / (h * h * r));
+                    for h in [0.37, 1.0, 2.9] {
+                        let at = k.at(h);
+                        let (w, dw) = at.w_and_dw(r * h);
+                        let scale = k.w(0.0, h);
+                        assert!(
+                            (w - k.w(r * h, h)).abs() < 1e-14 * scale,
+                            "{shape:?} dim {dim} r {r} h {h}"
+                        );
+                        assert!((dw - k.dw_dr(r * h, h)).abs() < 1e-14 * scale / h);
+                        let f = at.dw_dr_over_r(r * h, 1.0 / (r * h));
+                        assert!(
+                            (f - k.dw_dr(r * h, h) / (r * h)).abs() < 1e-14 * scale / (h * h * r)
+                        );
+                    }
                 }
+            }
+        }
+    }
+
+    /// The half-cut centroids against direct quadratures over the missing half (2D: over the
+    /// half-disc, weighted by the gradient's component across the edge), and the cubic
+    /// spline's 0.75.
+    #[test]
+    fn half_cut_centroids() {
+        assert_eq!(Kernel::cubic_spline(2).half_cut_centroid(), 0.75);
+        let k1 = Kernel::new(1, KernelShape::WendlandC2);
+        assert!((k1.half_cut_centroid() - 0.8).abs() < 1e-6);
+        for (shape, expected) in [
+            (KernelShape::CubicSpline, 0.733),
+            (KernelShape::WendlandC2, 0.673),
+        ] {
+            let k = Kernel::new(2, shape);
+            let n = 800;
+            let (mut moment, mut weight) = (0.0, 0.0);
+            for i in 0..n {
+                for j in 0..2 * n {
+                    let (x, y) = (
+                        2.0 * (i as f64 + 0.5) / n as f64,
+                        2.0 * (j as f64 + 0.5) / n as f64 - 2.0,
+                    );
+                    let r = (x * x + y * y).sqrt();
+                    let g = -k.dw_dr(r, 1.0) * x / r;
+                    moment += x * g;
+                    weight += g;
+                }
+            }
+            let direct = moment / weight;
+            assert!((direct - expected).abs() < 2e-3, "{shape:?}: {direct}");
+            if shape == KernelShape::WendlandC2 {
+                assert!((k.half_cut_centroid() - direct).abs() < 2e-3);
             }
         }
     }

@@ -82,7 +82,7 @@ impl LatticeSides {
     /// the spacing (the error floor of the Stoker and M1 runs; BENCHMARKS.md, session 14). 1
     /// where there is no point on one side (a wet/dry front) or the two are more than a support
     /// apart (no lattice to speak of): the plain kernel sum then tapers the depth as before.
-    fn quadrature(&self, x: f64, kernel: &crate::kernel::CubicSpline) -> f64 {
+    fn quadrature(&self, x: f64, kernel: &crate::kernel::Kernel) -> f64 {
         let (left, right) = (self.left, self.right);
         let spacing = right.0 - left.0;
         if !spacing.is_finite() || spacing <= 0.0 {
@@ -822,7 +822,7 @@ mod tests {
     /// points nearly coincide.
     #[test]
     fn lattice_sides_sum_the_kernel_over_their_lattice() {
-        let kernel = crate::kernel::CubicSpline::new(1);
+        let kernel = crate::kernel::Kernel::cubic_spline(1);
         let sides = |a: f64, b: f64, h: f64| LatticeSides {
             left: (a, h),
             right: (b, h),

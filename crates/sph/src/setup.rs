@@ -183,6 +183,7 @@ pub(crate) fn params(prepared: &Prepared, spacing: f64) -> Params {
         smoothing_ratio: s.numerics.smoothing_ratio(),
         min_friction_depth_m: s.numerics.min_friction_depth_m(),
         stabilization: s.numerics.stabilization(),
+        kernel: s.numerics.kernel(),
         spacing_m: spacing,
         max_smoothing_length: MAX_SMOOTHING_GROWTH * s.numerics.smoothing_ratio() * spacing,
     }

@@ -10,11 +10,11 @@
 
 use crate::bed::{BedSample, BedSurface};
 use crate::boundaries::{OpenBoundaries, PointState};
-use crate::kernel::{gradient_factor, CubicSpline};
+use crate::kernel::{gradient_factor_of, Kernel, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D};
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_results::PassWall;
-use floodsph_scenario::{ManningField, Prepared, Stabilization};
+use floodsph_scenario::{KernelShape, ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -65,6 +65,7 @@ pub struct Params {
     pub smoothing_ratio: f64,
     pub min_friction_depth_m: f64,
     pub stabilization: Stabilization,
+    pub kernel: KernelShape,
     pub spacing_m: f64,
     pub max_smoothing_length: f64,
 }
@@ -72,7 +73,10 @@ pub struct Params {
 /// The particles and everything one step needs.
 pub struct Simulation {
     pub(crate) params: Params,
-    kernel: CubicSpline,
+    kernel: Kernel,
+    /// Where dry ground cuts a kernel off, the missing part's centroid, in units of h
+    /// ([`Kernel::half_cut_centroid`]).
+    half_cut_centroid: f64,
     /// The pressure term g / (2 ρw Ω) of water on a regular lattice at the initial smoothing
     /// ratio: the buffers beyond inflow and level edges stand on such lattices, and must push
     /// as the water they continue does (Ω is 1.02 in 1D and 0.99 in 2D at h = 1.2 spacings;
@@ -187,7 +191,7 @@ pub(crate) struct Seed {
 /// A particle inside a regular lattice of unit spacing and unit mass with h = `ratio`
 /// (scale-free: any spacing gives the same): its SPH density Σ_j W (the lattice sum, 1 for an
 /// exact quadrature) and its grad-h factor Ω = α / (D ρ).
-fn lattice_sums(kernel: &CubicSpline, dim: u8, ratio: f64) -> (f64, f64) {
+fn lattice_sums(kernel: &Kernel, dim: u8, ratio: f64) -> (f64, f64) {
     let reach = (2.0 * ratio).ceil() as i32;
     let (mut sum, mut alpha) = (0.0, 0.0);
     let cross = if dim == 1 { 0..=0 } else { -reach..=reach };
@@ -211,12 +215,13 @@ impl Simulation {
         let mut open = OpenBoundaries::of(prepared, &domain, params.spacing_m);
         let walls = Walls::of(&domain, 2.0 * h0 * SEARCH_MARGIN, &open.edges());
         let n = seed.x.len();
-        let kernel = CubicSpline::new(dim);
+        let kernel = Kernel::new(dim, params.kernel);
         let (lattice_sum, lattice_omega) = lattice_sums(&kernel, dim, params.smoothing_ratio);
         open.lattice_sum = lattice_sum;
         let buffer_pressure = GRAVITY / (2.0 * params.density_per_depth * lattice_omega);
         let mut sim = Simulation {
             kernel,
+            half_cut_centroid: kernel.half_cut_centroid(),
             buffer_pressure,
             bed: BedSurface::new(&prepared.bed),
             manning: prepared.manning.clone(),
@@ -1315,6 +1320,7 @@ impl Simulation {
         // Every point array cut to one length: one bounds check per neighbour serves them all.
         let inputs = ForceInputs {
             kernel: self.kernel,
+            half_cut_centroid: self.half_cut_centroid,
             dpd: self.params.density_per_depth,
             points: &self.pair_points[..total],
             grad: &self.velocity_gradient[..total],
@@ -1323,13 +1329,21 @@ impl Simulation {
             surface: &self.bed,
         };
         let out = (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]);
-        // One pair loop per stabilisation, so the choice is not re-read for every pair.
-        match self.params.stabilization {
+        // One pair loop per stabilisation and kernel, so neither is re-read for every pair.
+        let muscl = match self.params.stabilization {
             Stabilization::LaxFriedrichsMuscl => {
                 assert!(self.lists_pruned, "the force pass reads the pruned lists");
-                inputs.run::<true>(out)
+                true
             }
-            Stabilization::ArtificialViscosity => inputs.run::<false>(out),
+            Stabilization::ArtificialViscosity => false,
+        };
+        match (muscl, self.kernel.shape()) {
+            (true, Shape::CubicSpline) => inputs.run::<true, CUBIC_SPLINE>(out),
+            (true, Shape::Wendland1d) => inputs.run::<true, WENDLAND_1D>(out),
+            (true, Shape::Wendland2d) => inputs.run::<true, WENDLAND_2D>(out),
+            (false, Shape::CubicSpline) => inputs.run::<false, CUBIC_SPLINE>(out),
+            (false, Shape::Wendland1d) => inputs.run::<false, WENDLAND_1D>(out),
+            (false, Shape::Wendland2d) => inputs.run::<false, WENDLAND_2D>(out),
         }
     }
 
@@ -1349,7 +1363,7 @@ impl Simulation {
     }
 
     #[inline]
-    pub(crate) fn kernel(&self) -> CubicSpline {
+    pub(crate) fn kernel(&self) -> Kernel {
         self.kernel
     }
 
@@ -1428,7 +1442,10 @@ fn between(a: f64, lo: f64, hi: f64) -> f64 {
 
 /// What the force pass reads (see [`Simulation::compute_forces`]).
 struct ForceInputs<'a> {
-    kernel: CubicSpline,
+    kernel: Kernel,
+    /// Where dry ground cuts a kernel off, the missing part's centroid, in units of h
+    /// ([`Kernel::half_cut_centroid`]).
+    half_cut_centroid: f64,
     dpd: f64,
     points: &'a [PairPoint],
     grad: &'a [[f64; 4]],
@@ -1440,11 +1457,11 @@ struct ForceInputs<'a> {
 impl ForceInputs<'_> {
     /// a_x, a_y and dρ/dt of every fluid particle, with the MUSCL limiter or the artificial
     /// viscosity.
-    fn run<const MUSCL: bool>(&self, out: (&mut [f64], &mut [f64], &mut [f64])) {
+    fn run<const MUSCL: bool, const SHAPE: u8>(&self, out: (&mut [f64], &mut [f64], &mut [f64])) {
         out.into_par_iter()
             .enumerate()
             .for_each(|(i, (ax, ay, drho))| {
-                (*ax, *ay, *drho) = self.at::<MUSCL>(i);
+                (*ax, *ay, *drho) = self.at::<MUSCL, SHAPE>(i);
             });
     }
 
@@ -1454,12 +1471,16 @@ impl ForceInputs<'_> {
     /// chain of square root and division), then sum the forces. Same operations in the same
     /// order as one fused loop, so the same bits.
     #[inline(always)]
-    fn at<const MUSCL: bool>(&self, i: usize) -> (f64, f64, f64) {
-        FORCE_PAIRS.with_borrow_mut(|scratch| self.at_with::<MUSCL>(i, scratch))
+    fn at<const MUSCL: bool, const SHAPE: u8>(&self, i: usize) -> (f64, f64, f64) {
+        FORCE_PAIRS.with_borrow_mut(|scratch| self.at_with::<MUSCL, SHAPE>(i, scratch))
     }
 
     #[inline(always)]
-    fn at_with<const MUSCL: bool>(&self, i: usize, scratch: &mut ForcePairs) -> (f64, f64, f64) {
+    fn at_with<const MUSCL: bool, const SHAPE: u8>(
+        &self,
+        i: usize,
+        scratch: &mut ForcePairs,
+    ) -> (f64, f64, f64) {
         let (kernel, dpd, g) = (self.kernel, self.dpd, GRAVITY);
         let (points, grad, lists, bed) = (self.points, self.grad, self.lists, self.bed);
         let me = &points[i];
@@ -1568,8 +1589,8 @@ impl ForceInputs<'_> {
             }
             let (dx, dy) = (pair_dx[k], pair_dy[k]);
             let inv_r = inv_distance[k];
-            let fi = at_i.dw_dr_over_r(r, inv_r);
-            let fj = gradient_factor(nb.inv_h, nb.dw_norm, r, inv_r);
+            let fi = gradient_factor_of::<SHAPE>(at_i.inv_h(), at_i.dw_norm(), r, inv_r);
+            let fj = gradient_factor_of::<SHAPE>(nb.inv_h, nb.dw_norm, r, inv_r);
             let (du, dv) = (ui - nb.ux, vi - nb.uy);
             let pi_ij = stabilisation[k];
             let (mj, pj) = (nb.mass, nb.pressure);
@@ -1599,7 +1620,7 @@ impl ForceInputs<'_> {
         // M is the lattice's small error, not a missing part, and nothing is added.
         let m_norm = (mx * mx + my * my).sqrt();
         let rise = if m_norm > 0.0 {
-            let c = 0.75 * hi / m_norm;
+            let c = self.half_cut_centroid * hi / m_norm;
             // Both elevations pointwise: the smoothed bed's shift is the same for the two.
             (self.surface.z(xi - c * mx, yi - c * my) - b.z).min(rho_i / dpd)
         } else {
@@ -1807,8 +1828,8 @@ mod tests {
     /// sums checked by hand: 1D (1 + 2 x 0.39236 + 2 x 0.00926) x 2 / (3 x 1.2)).
     #[test]
     fn lattice_sums_of_the_cubic_spline() {
-        let (sum_1d, omega_1d) = lattice_sums(&CubicSpline::new(1), 1, 1.2);
-        let (sum_2d, omega_2d) = lattice_sums(&CubicSpline::new(2), 2, 1.2);
+        let (sum_1d, omega_1d) = lattice_sums(&Kernel::cubic_spline(1), 1, 1.2);
+        let (sum_2d, omega_2d) = lattice_sums(&Kernel::cubic_spline(2), 2, 1.2);
         assert!((sum_1d - 1.0018).abs() < 1e-4, "1D sum {sum_1d}");
         assert!((omega_1d - 1.0205).abs() < 1e-4, "1D {omega_1d}");
         assert!((sum_2d - 0.99976).abs() < 1e-5, "2D sum {sum_2d}");
@@ -1825,6 +1846,7 @@ mod tests {
             smoothing_ratio: 1.2,
             min_friction_depth_m: 1e-4,
             stabilization: Stabilization::LaxFriedrichsMuscl,
+            kernel: KernelShape::CubicSpline,
             spacing_m: 0.1,
             max_smoothing_length: 1.0,
         }
