@@ -86,6 +86,15 @@ pub(crate) struct OpenBoundary {
     /// A level edge with water next to it: per row slot, the water nearest the edge, which the
     /// buffer continues beyond it at the stage.
     edge_water: Vec<Option<EdgeWater>>,
+    /// A 2D level edge with slow water next to it: its buffer is a trail (see [`Trail`])
+    /// instead of one column per row slot.
+    trailing: bool,
+    /// Whether this edge may stand a trail: 2D, and the Wendland kernel (the trail continues
+    /// the water's own arrangement, which the cubic spline's pairing breaks up; with it a
+    /// draining basin's trail stood the edge 0.45 m off its stage).
+    trail_allowed: bool,
+    /// A trail's depth over the stage's, fed back from the depth read on the segment.
+    trail_offset_m: f64,
     pub(crate) inflow_m3: f64,
     pub(crate) outflow_m3: f64,
 }
@@ -103,6 +112,66 @@ pub(crate) struct OpenBoundaries {
     pub(crate) lattice_sum: f64,
     /// Water that left through a free or (draining) level edge, carried on beyond it.
     pub(crate) outfall: Outfall,
+    /// The trails of the level edges that have one.
+    pub(crate) trail: Trail,
+}
+
+/// A 2D level edge's buffer becomes a trail once the water next to it leaves at an outward
+/// Froude number within this range: water at rest or coming in keeps the columns, which fill a
+/// basin better (BENCHMARKS.md, session 16). It goes back to columns above [`TRAIL_OFF`] (the
+/// gap, so a flow near the bound does not switch back and forth): M2's near-critical control
+/// keeps them, where every Lagrangian buffer tried drew the water down.
+const TRAIL_ON: (f64, f64) = (0.05, 0.5);
+const TRAIL_OFF: f64 = 0.7;
+
+/// The buffer of a 2D level edge at a low Froude number: the water that left through the edge,
+/// carried on beyond it with the velocity of the water next to it, each point standing for the
+/// plan area it had as water, at the stage's depth. It keeps the water's own arrangement, where
+/// one column per row slot assumes the water next to the edge is in lanes (once the lanes break
+/// up, as they do in long runs, the columns held M1's backwater up to 1 m over its stage). A
+/// point that moves back across the edge becomes water again; where a slot's trail ends short
+/// of the kernels' reach it is continued outward at the stage's spacing (its start: the
+/// columns' first points).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Trail {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    /// The plan area each stands for.
+    pub area: Vec<f64>,
+    pub boundary: Vec<u16>,
+}
+
+impl Trail {
+    fn push(&mut self, x: f64, y: f64, v: [f64; 2], area: f64, boundary: usize) {
+        self.x.push(x);
+        self.y.push(y);
+        self.vx.push(v[0]);
+        self.vy.push(v[1]);
+        self.area.push(area);
+        self.boundary.push(boundary as u16);
+    }
+
+    fn swap_remove(&mut self, k: usize) {
+        self.x.swap_remove(k);
+        self.y.swap_remove(k);
+        self.vx.swap_remove(k);
+        self.vy.swap_remove(k);
+        self.area.swap_remove(k);
+        self.boundary.swap_remove(k);
+    }
+
+    fn clear_boundary(&mut self, b: usize) {
+        let mut k = 0;
+        while k < self.x.len() {
+            if self.boundary[k] as usize == b {
+                self.swap_remove(k);
+            } else {
+                k += 1;
+            }
+        }
+    }
 }
 
 /// Particles that left through a free or draining level edge. They carry on beyond it at the
@@ -177,13 +246,28 @@ impl OpenBoundaries {
         water: WaterView<'_>,
         bed: &crate::bed::BedSurface,
         dpd: f64,
+        reach: f64,
     ) {
-        let (spacing, dim) = (self.spacing, self.dim);
+        let (spacing, dim, lattice_sum) = (self.spacing, self.dim, self.lattice_sum);
         let keep = vec![true; water.x.len()];
-        for o in &mut self.list {
+        for (k, o) in self.list.iter_mut().enumerate() {
             if let Kind::Level { level } = &o.kind {
                 let stage = series_at(level, t);
-                o.edge_water = o.level_edge_water(stage, water, &keep, bed, dpd, spacing, dim);
+                let edge = o.level_edge_water(stage, water, &keep, bed, dpd, spacing, dim);
+                o.choose_buffer(k, &edge, dim, &mut self.trail);
+                if o.trailing {
+                    let start = TrailStart {
+                        stage,
+                        bed,
+                        spacing,
+                        dim,
+                        lattice_sum,
+                        reach,
+                    };
+                    o.refill_trail(k, &edge, &start, &mut self.trail);
+                } else {
+                    o.edge_water = edge;
+                }
             }
         }
     }
@@ -412,6 +496,10 @@ impl OpenBoundaries {
                     buffer_depth: 0.0,
                     buffer_speed: 0.0,
                     edge_water: Vec::new(),
+                    trailing: false,
+                    trail_allowed: dim == 2
+                        && s.numerics.kernel() == floodsph_scenario::KernelShape::WendlandC2,
+                    trail_offset_m: 0.0,
                     inflow_m3: 0.0,
                     outflow_m3: 0.0,
                 };
@@ -443,6 +531,7 @@ impl OpenBoundaries {
             dim,
             lattice_sum: 1.0,
             outfall: Outfall::default(),
+            trail: Trail::default(),
         }
     }
 
@@ -636,6 +725,27 @@ impl OpenBoundaries {
                     });
                 }
             }
+        }
+        // The trails, at the stage.
+        for j in 0..self.trail.x.len() {
+            let k = self.trail.boundary[j] as usize;
+            let o = &self.list[k];
+            let (x, y) = (self.trail.x[j], self.trail.y[j]);
+            let bed_z = o.bed_beyond(x, y, bed, s);
+            let depth = stages[k] - bed_z + o.trail_offset_m;
+            if depth <= 0.0 {
+                continue;
+            }
+            points.push(BufferPoint {
+                x,
+                y,
+                bed_z,
+                depth,
+                area: self.trail.area[j],
+                vx: self.trail.vx[j],
+                vy: self.trail.vy[j],
+                boundary: k as u16,
+            });
         }
         // Their images across the walls at the segments' ends.
         let own = points.len();
@@ -866,7 +976,78 @@ impl Simulation {
                 }
             }
         }
-        // Particles that crossed a free or level edge: booked, and on to a free edge's outfall.
+        // The trails beyond level edges move with the water next to them; a point that crosses
+        // back becomes water, one beyond the kernels' reach is dropped.
+        let mut emissions: Vec<Seed> = Vec::new();
+        let trail_reach = self.search_radius[..n]
+            .iter()
+            .fold(0.0, |a: f64, &b| a.max(b));
+        if !self.open.trail.x.is_empty() {
+            let spacing = self.open.spacing;
+            let dpd = self.params.density_per_depth;
+            let slot_water: Vec<Vec<Option<SlotWater>>> = self
+                .open
+                .list
+                .iter()
+                .map(|o| {
+                    if o.trailing {
+                        o.edge_water(
+                            &self.x,
+                            &self.y,
+                            &self.vx,
+                            &self.vy,
+                            &self.density,
+                            &self.exited,
+                            spacing,
+                        )
+                    } else {
+                        Vec::new()
+                    }
+                })
+                .collect();
+            let mut seed = Seed::default();
+            let open = &mut self.open;
+            let trail = &mut open.trail;
+            let mut j = 0;
+            while j < trail.x.len() {
+                let b = trail.boundary[j] as usize;
+                let o = &mut open.list[b];
+                let slot = o.nearest_slot(o.project(trail.x[j], trail.y[j]).1);
+                if let Some(w) = slot.and_then(|s| slot_water[b].get(s).copied().flatten()) {
+                    (trail.vx[j], trail.vy[j]) = (w.velocity[0], w.velocity[1]);
+                }
+                trail.x[j] += dt * trail.vx[j];
+                trail.y[j] += dt * trail.vy[j];
+                let (d, f) = o.project(trail.x[j], trail.y[j]);
+                if d > 0.0 {
+                    let stage = match &o.kind {
+                        Kind::Level { level } => series_at(level, t1),
+                        _ => f64::NAN,
+                    };
+                    let depth = stage - self.bed.z(trail.x[j], trail.y[j]);
+                    if depth > 0.0 && self.domain.contains(trail.x[j], trail.y[j]) {
+                        let mass = dpd * depth * trail.area[j];
+                        seed.x.push(trail.x[j]);
+                        seed.y.push(trail.y[j]);
+                        seed.vx.push(trail.vx[j]);
+                        seed.vy.push(trail.vy[j]);
+                        seed.mass.push(mass);
+                        seed.density.push(dpd * depth);
+                        o.inflow_m3 += mass / rho_w;
+                    }
+                    trail.swap_remove(j);
+                } else if -d > trail_reach || !OpenBoundary::alongside(f) {
+                    trail.swap_remove(j);
+                } else {
+                    j += 1;
+                }
+            }
+            if !seed.x.is_empty() {
+                emissions.push(seed);
+            }
+        }
+        // Particles that crossed a free or level edge: booked, and on to a free edge's outfall
+        // or a level edge's trail.
         let mut keep = vec![true; n];
         let mut removed = false;
         for (i, k) in keep.iter_mut().enumerate() {
@@ -875,6 +1056,16 @@ impl Simulation {
                 removed = true;
                 let volume = self.mass[i] / rho_w;
                 self.open.book_exit(b as usize, volume);
+                if self.open.list[b as usize].trailing {
+                    self.open.trail.push(
+                        self.x[i],
+                        self.y[i],
+                        [self.vx[i], self.vy[i]],
+                        self.mass[i] / self.density[i],
+                        b as usize,
+                    );
+                    continue;
+                }
                 if !matches!(self.open.list[b as usize].kind, Kind::Free { .. }) {
                     // A level edge's buffer stands beyond it: the water that left is gone.
                     continue;
@@ -900,7 +1091,6 @@ impl Simulation {
         let spacing = self.open.spacing;
         let dim = self.open.dim;
         let dpd = self.params.density_per_depth;
-        let mut emissions: Vec<Seed> = Vec::new();
         for k in 0..self.open.list.len() {
             let o = &self.open.list[k];
             match o.kind.clone() {
@@ -1005,6 +1195,22 @@ impl Simulation {
                         dim,
                     );
                     let o = &mut self.open.list[k];
+                    o.choose_buffer(k, &edge, dim, &mut self.open.trail);
+                    if o.trailing && edge.iter().any(Option::is_some) {
+                        o.edge_water.clear();
+                        o.buffer_depth = 0.0;
+                        o.pending_m3 = 0.0;
+                        let start = TrailStart {
+                            stage,
+                            bed: &self.bed,
+                            spacing,
+                            dim,
+                            lattice_sum: self.open.lattice_sum,
+                            reach: trail_reach,
+                        };
+                        o.refill_trail(k, &edge, &start, &mut self.open.trail);
+                        continue;
+                    }
                     if edge.iter().any(Option::is_some) {
                         // The buffer continues the water nearest the edge, at the stage's
                         // depth: where that water has moved a spacing in, the buffer's first
@@ -1075,6 +1281,123 @@ impl Simulation {
         for e in emissions {
             self.append_particles(e);
         }
+    }
+}
+
+/// What a trail is continued with (see [`OpenBoundary::refill_trail`]).
+struct TrailStart<'a> {
+    stage: f64,
+    bed: &'a crate::bed::BedSurface,
+    spacing: f64,
+    dim: u8,
+    lattice_sum: f64,
+    /// How far beyond the edge the kernels inside reach.
+    reach: f64,
+}
+
+impl OpenBoundary {
+    /// Trail or columns for a level edge (a trail only in 2D), from the Froude number of the
+    /// water next to it across the edge (its mean outward one to start a trail, its mean
+    /// absolute one to end it); the trail of one that goes back to columns is dropped.
+    fn choose_buffer(&mut self, k: usize, edge: &[Option<EdgeWater>], dim: u8, trail: &mut Trail) {
+        if dim != 2 || !self.trail_allowed {
+            return;
+        }
+        let (mut outward, mut across, mut count) = (0.0, 0.0, 0);
+        for e in edge.iter().flatten() {
+            if e.gate_depth > 0.0 {
+                let u = -(e.vx * self.inward[0] + e.vy * self.inward[1]);
+                let c = (GRAVITY * e.gate_depth).sqrt();
+                outward += u / c;
+                across += u.abs() / c;
+                count += 1;
+            }
+        }
+        if count == 0 {
+            return;
+        }
+        let (outward, across) = (outward / count as f64, across / count as f64);
+        if self.trailing && across > TRAIL_OFF {
+            self.trailing = false;
+            trail.clear_boundary(k);
+        } else if !self.trailing && (TRAIL_ON.0..=TRAIL_ON.1).contains(&outward) {
+            self.trailing = true;
+        }
+    }
+
+    /// Continue each row slot's trail outward to the kernels' reach at the stage: beyond its
+    /// outermost point at that point's spacing, or, where the slot has none, as the columns
+    /// start behind the water nearest the edge (never inside the domain).
+    fn refill_trail(
+        &self,
+        k: usize,
+        edge: &[Option<EdgeWater>],
+        start: &TrailStart<'_>,
+        trail: &mut Trail,
+    ) {
+        let along = self.slot_width(start.dim);
+        // Per slot: the outermost point's distance into the domain, area and velocity.
+        let mut outer: Vec<Option<(f64, f64, [f64; 2])>> = vec![None; self.row.len()];
+        for j in 0..trail.x.len() {
+            if trail.boundary[j] as usize != k {
+                continue;
+            }
+            let (d, f) = self.project(trail.x[j], trail.y[j]);
+            let Some(slot) = self.nearest_slot(f) else {
+                continue;
+            };
+            if outer[slot].is_none_or(|o| d < o.0) {
+                outer[slot] = Some((d, trail.area[j], [trail.vx[j], trail.vy[j]]));
+            }
+        }
+        for (slot, e) in edge.iter().enumerate() {
+            let Some(e) = e else { continue };
+            if e.gate_depth <= 0.0 {
+                continue;
+            }
+            match outer[slot] {
+                None => {
+                    let column = self.buffer_column(
+                        e,
+                        start.stage,
+                        start.bed,
+                        start.spacing,
+                        start.dim,
+                        start.lattice_sum,
+                    );
+                    for c in column {
+                        let d = e.d - c.back;
+                        if d <= -start.reach {
+                            break;
+                        }
+                        if d < 0.0 {
+                            let area = e.mass / (e.density_per_depth * c.depth);
+                            trail.push(c.x, c.y, [e.vx, e.vy], area, k);
+                        }
+                    }
+                }
+                Some((d_outer, area, velocity)) => {
+                    let step = area / along;
+                    let p = self.row[slot];
+                    let mut d = d_outer - step;
+                    while d > -start.reach {
+                        let (x, y) = (p[0] + d * self.inward[0], p[1] + d * self.inward[1]);
+                        trail.push(x, y, velocity, area, k);
+                        d -= step;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The bed beyond the edge at (x, y): continued from half a spacing inside it, on the
+    /// point's line across the edge, with the slope there.
+    fn bed_beyond(&self, x: f64, y: f64, bed: &crate::bed::BedSurface, spacing: f64) -> f64 {
+        let (d, _) = self.project(x, y);
+        let step = 0.5 * spacing - d;
+        let (ix, iy) = (x + step * self.inward[0], y + step * self.inward[1]);
+        let inner = bed.sample(ix, iy);
+        inner.z + inner.dz_dx * (x - ix) + inner.dz_dy * (y - iy)
     }
 }
 
@@ -1482,6 +1805,9 @@ mod tests {
             buffer_depth: 0.0,
             buffer_speed: 0.0,
             edge_water: Vec::new(),
+            trailing: false,
+            trail_allowed: false,
+            trail_offset_m: 0.0,
             inflow_m3: 0.0,
             outflow_m3: 0.0,
         };
@@ -1515,3 +1841,48 @@ mod tests {
         assert!((e.density[0] - 100.0).abs() < 1e-9);
     }
 }
+
+impl Simulation {
+    /// Feed each trail's depth back from the depth read on its segment: the trail stands at
+    /// the stage plus an offset that the reading's departure from the stage integrates over a
+    /// few wave crossings of a kernel (the water next to the edge, not in lanes, reads a trail
+    /// at the stage a little off it).
+    pub(crate) fn read_trailing_edges(&mut self, dt: f64) {
+        if self.open.trail.x.is_empty() {
+            return;
+        }
+        for k in 0..self.open.list.len() {
+            let o = &self.open.list[k];
+            if !o.trailing {
+                continue;
+            }
+            let stage = self.stage[k];
+            let (mut read, mut want, mut count) = (0.0, 0.0, 0);
+            for p in &o.row {
+                let gate = stage - self.bed.z(p[0], p[1]);
+                if gate <= 0.0 {
+                    continue;
+                }
+                if let Some((depth, _, _)) = crate::observe::interpolate(self, p[0], p[1]) {
+                    read += depth;
+                    want += gate;
+                    count += 1;
+                }
+            }
+            if count == 0 {
+                continue;
+            }
+            let (read, want) = (read / count as f64, want / count as f64);
+            let h = self.params.smoothing_ratio * self.open.spacing;
+            let tau = TRAIL_FEEDBACK_CROSSINGS * 2.0 * h / (GRAVITY * want).sqrt();
+            let o = &mut self.open.list[k];
+            o.trail_offset_m = (o.trail_offset_m + dt / tau * (want - read))
+                .clamp(-TRAIL_OFFSET_LIMIT * want, TRAIL_OFFSET_LIMIT * want);
+        }
+    }
+}
+
+/// The trail's feedback integrates over this many wave crossings of a kernel's support.
+const TRAIL_FEEDBACK_CROSSINGS: f64 = 10.0;
+/// The trail's offset stays within this fraction of the stage's depth.
+const TRAIL_OFFSET_LIMIT: f64 = 0.2;

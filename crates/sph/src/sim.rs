@@ -89,7 +89,7 @@ pub struct Simulation {
     /// The open boundaries and their volume books.
     pub(crate) open: OpenBoundaries,
     /// Stage of each level boundary at the time the forces are evaluated (NaN for others).
-    stage: Vec<f64>,
+    pub(crate) stage: Vec<f64>,
     /// The open boundary each fluid particle left through in this step's drift.
     pub(crate) exited: Vec<Option<u16>>,
     /// Identity of the next particle created.
@@ -123,7 +123,7 @@ pub struct Simulation {
     friction_radius_valid: bool,
     /// Search radius 2 H of each point for this step, at the wide margin: the cell grids and
     /// the ghosts are built for it.
-    search_radius: Vec<f64>,
+    pub(crate) search_radius: Vec<f64>,
     /// The radius the lists and the density's limit on h use: the narrow margin's, or
     /// `search_radius` while the lists are wide (see [`NARROW_SEARCH_MARGIN`]).
     list_radius: Vec<f64>,
@@ -305,8 +305,10 @@ impl Simulation {
             };
             sim.open
                 .seed_outfalls(&source, 2.0 * SEARCH_MARGIN * sim.params.smoothing_ratio);
+            let reach =
+                2.0 * SEARCH_MARGIN * sim.smoothing_length.iter().fold(0.0, |a: f64, &b| a.max(b));
             sim.open
-                .seed_level_buffers(0.0, water, &sim.bed, sim.params.density_per_depth);
+                .seed_level_buffers(0.0, water, &sim.bed, sim.params.density_per_depth, reach);
         }
         // ρ0 is the kernel sum at h0 on the initial lattice.
         sim.prepare_neighbours(0.0);
@@ -519,6 +521,7 @@ impl Simulation {
         let listed = Instant::now();
         self.compute_density_widening();
         self.complete_force_bed();
+        self.read_trailing_edges(dt);
         let densities = Instant::now();
         self.compute_velocity_gradients();
         let gradients = Instant::now();

@@ -263,6 +263,82 @@ fn level_boundary_fills_and_drains_a_basin() {
     assert!(inflow > 40.0 && outflow > 30.0, "in {inflow} out {outflow}");
 }
 
+/// The same in 2D with the Wendland kernel, where a level edge with water leaving it stands a
+/// trail beyond it (the water that left, carried on at the stage; boundaries.rs): the stage
+/// rises 0.5 m over 300 s (the columns let the water in), holds, and falls 0.4 m (the trail
+/// takes it out). The level next to the edge follows the stage within 5 cm at every 5 s; once
+/// the stage has held, the far end's average is the stage within 1 cm; the volume balance
+/// closes to round-off with both directions booked, and no particle is lost. Reached (session
+/// 16): 1.3 cm, -0.8 cm and +0.2 cm.
+#[test]
+fn level_edge_fills_and_drains_a_basin_in_2d() {
+    basin_in_2d(r#""particle_spacing_m":1,"kernel":"wendland_c2","smoothing_ratio":2.4"#);
+}
+
+/// The same with the cubic spline at its default ratio, where the edge keeps its columns.
+#[test]
+#[ignore = "reached (session 16, the same as before the trail): the level next to the edge within 8.6 cm of the stage (bar 5 cm), the far end +2.0 cm and +1.6 cm once held (bar 1 cm), and 1,496 m3 in and 1,380 m3 out for a net 500 m3 in and 400 out: the columns behind water that is not in lanes let it churn; the Wendland kernel and the trail meet the bars (level_edge_fills_and_drains_a_basin_in_2d)"]
+fn level_edge_fills_and_drains_a_basin_in_2d_with_the_cubic_spline() {
+    basin_in_2d(r#""particle_spacing_m":1"#);
+}
+
+fn basin_in_2d(numerics: &str) {
+    let json = r#"{"version":1,"dimensions":2,"duration_s":1200,
+        "terrain":{"plane":{"extent":[0,0,100,10],"z0":0.0,"slope_x":0,"slope_y":0}},
+        "manning":0.02,
+        "initial_water":[{"box":[0,0,100,10],"level":0.5}],
+        "boundaries":[{"type":"level","segment":[[0,0],[0,10]],"level":[[0,0.5],[300,1.0],[600,1.0],[900,0.6]]}],
+        "gauges":[{"name":"near","x":5,"y":5},{"name":"far","x":95,"y":5}],
+        "output":{"interval_s":5},
+        "numerics":{NUMERICS}}"#
+        .replace("NUMERICS", numerics);
+    let stage = |t: f64| {
+        floodsph_scenario::series_at(&[[0.0, 0.5], [300.0, 1.0], [600.0, 1.0], [900.0, 0.6]], t)
+    };
+    let out = run(&json, 2);
+    let (near, far) = (&out.gauges[0].samples, &out.gauges[1].samples);
+    let mut worst_near: f64 = 0.0;
+    let mut held = [(0.0, 0), (0.0, 0)];
+    for (n, f) in near.iter().zip(far) {
+        let t = n.t;
+        worst_near = worst_near.max((n.level.expect("wet") - stage(t)).abs());
+        let window = if t > 450.0 && t <= 600.0 {
+            Some(0)
+        } else if t > 1050.0 {
+            Some(1)
+        } else {
+            None
+        };
+        if let Some(w) = window {
+            held[w].0 += f.level.expect("wet") - stage(t);
+            held[w].1 += 1;
+        }
+    }
+    let held_off = held.map(|(sum, n)| sum / n as f64);
+    let s = &out.summary;
+    let level = &s.volume.boundaries[0];
+    eprintln!(
+        "2D level edge: next to it within {worst_near:.4} m of the stage; far end, averaged once held: {:+.4} m (stage 1.0), {:+.4} m (stage 0.6); in {:.1} m3, out {:.1} m3, volume error {:.2e} %",
+        held_off[0], held_off[1], level.inflow_m3, level.outflow_m3, s.volume.error_pct
+    );
+    assert!(
+        worst_near < 0.05,
+        "level next to the edge off by {worst_near} m"
+    );
+    for off in held_off {
+        assert!(off.abs() < 0.01, "far level off by {off} m once held");
+    }
+    // 0.5 m over 1,000 m² in, 0.4 m out (less what a rising level lets out meanwhile).
+    assert!(
+        level.inflow_m3 > 400.0 && level.outflow_m3 > 300.0,
+        "in {} out {}",
+        level.inflow_m3,
+        level.outflow_m3
+    );
+    assert!(s.volume.error_pct.abs() < 1e-8, "{}", s.volume.error_pct);
+    assert_eq!(s.particles_lost, 0);
+}
+
 /// Uniform flow with friction (CASES.md: slope 0.001, n = 0.0316, depth 5 m, q = 14.645 m²/s)
 /// between an inflow given by its discharge only (the engine derives the normal depth) and a
 /// free outflow: once the start-up transient has passed, the flow is uniform again to 2.5 %
