@@ -327,13 +327,16 @@ pub fn run(args: ReportArgs) -> anyhow::Result<()> {
          (no velocity: the engine derives the normal depth), a `level` boundary at the downstream \
          depth at x = L. Initial water: the expected profile in 1 km boxes (depth at each box's \
          centre, velocity q/d), so that the run starts near the steady state. The 2D M1 files set \
-         `smoothing_ratio` 1.6 (the case gives none): where the water deepens toward the 5 m \
-         stage the particles, entering in rows, are packed up to 2.5 times closer along the \
-         channel than across it, and at the default 1.2 a transverse mode of that lattice grows \
-         from round-off until the rows break up (the cross-channel noise the paper blames on its \
-         walls). M2's water thins downstream, its lattice is not compressed, and its files keep \
-         1.2. At 100 m (commit cf477f1), Error d / vx / vy at ratios 1.2, 1.4, 1.6, 1.8 and \
-         2.0: M1 0.195 / 9.7e-2 / 6.0e-2 (never steady), 1.2e-2 / 2.5e-3 / 1e-12, 5.9e-3 / \
+         the Wendland C2 kernel (`kernel`) at `smoothing_ratio` 2.4 (the case gives none): where \
+         the water deepens toward the 5 m stage the particles, entering in rows, are packed up \
+         to 2.5 times closer along the channel than across it, and at the default 1.2 a \
+         transverse mode of that lattice grows from round-off until the rows break up (the \
+         cross-channel noise the paper blames on its walls). The cubic spline at 1.6 held at \
+         100 m, but in the long 10 m run its particles paired up, the lattice next to the level \
+         edge broke up and the edge stood up to 1 m over its stage (Error d 2.57e-1); the \
+         Wendland kernel does not pair. M2's water thins downstream, its lattice is not \
+         compressed, and its files keep the cubic spline at 1.2. With the cubic spline at 100 m \
+         (commit cf477f1), Error d / vx / vy at ratios 1.2, 1.4, 1.6, 1.8 and 2.0: M1 0.195 / 9.7e-2 / 6.0e-2 (never steady), 1.2e-2 / 2.5e-3 / 1e-12, 5.9e-3 / \
          1.7e-3 / 1e-9, 6.3e-3 / 1.1e-3 / 6e-10, 5.5e-3 / 1.5e-3 / 2e-12; M2 1.9e-2 / 1.8e-2 / \
          2e-15, 2.7e-2 / 2.1e-2 / 2e-12, 1.7e-2 / 3.1e-2 / 8e-11, 2.9e-2 / 3.2e-2 / 8e-14, \
          2.6e-2 / 3.6e-2 / 1e-15.",

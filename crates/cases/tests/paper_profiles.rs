@@ -91,12 +91,17 @@ fn m2_1d_100m() {
 }
 
 /// The 2D level edge where the water is deep against the spacing: M1 (CASES.md A, 5 m stage)
-/// in a 100 m wide copy of the channel at 25 m spacing, smoothing ratio 1.6 as the 2D M1 files
-/// set it, started on the semi-analytical profile in 1 km boxes. This is the fault of M1 2D at
-/// 10 m (Error d 2.57e-1, paper 4.86e-2) in 2 minutes instead of 1.7 hours. Bars: the 10 m
-/// row's (a fifth of the paper's Error d and vx).
+/// in a 100 m wide copy of the channel at 25 m spacing, with the numerics the 2D M1 files set
+/// (the Wendland kernel at smoothing ratio 2.4), started on the semi-analytical profile in 1 km
+/// boxes: M1 2D at 10 m in a minute and a half instead of more than an hour. Bars: the 10 m
+/// row's (a fifth of the paper's Error d and vx), at every output of the last quarter. Reached
+/// (session 16): Error d at most 5.19e-3 (median 4.95e-3), Error vx at most 1.32e-3. With the
+/// cubic spline at 1.6 and one buffer column per row slot (before session 16) it reached
+/// 2.22e-1 at the last output: the lattice next to the edge broke up, the columns no longer
+/// continued the water, and it stood up to 1 m over its stage. The trail alone gave 6.4e-2,
+/// the Wendland kernel alone 7.3e-2 (at 2.0), the two at 2.0 1.09e-2 (BENCHMARKS.md, session
+/// 16).
 #[test]
-#[ignore = "reached (session 11): Error d 2.22e-1 at x = 7475 (bar 9.7e-3), Error vx 9.18e-2 (bar 2.0e-2): the water next to the level edge swings between 5.3 and 6.3 m over the 5 m stage and the backwater never settles. Once the particle lattice there breaks up (at smoothing ratios 1.2, 1.4 and 1.6 alike; at 1.6 even at rest in a closed basin, within 1000 s) the buffer's columns, on the row slots' centre lines, no longer continue the water they stand behind (keeping their first points from jumping does not help: 2.06e-1). A Lagrangian buffer (branch wip/lagrangian-level-edge) reaches Error d 2.5e-2 here and 1.24e-2 on M1 2D at 10 m itself (median 1.34e-2 over the last quarter; main 2.57e-1), but M2 2D 100 m 1.2e-1 (main 2.5e-2)"]
 fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
     let case = floodsph_cases::paper::M1_2D;
     let sa = reference_profile(&case);
@@ -129,7 +134,7 @@ fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
                       {{"type":"level","segment":[[10000,0],[10000,{width}]],"level":[[0,5.0]]}}],
         "gauges":[{}],
         "output":{{"interval_s":200}},
-        "numerics":{{"particle_spacing_m":{spacing},"smoothing_ratio":1.6,
+        "numerics":{{"particle_spacing_m":{spacing},"smoothing_ratio":2.4,"kernel":"wendland_c2",
                      "stop_when_steady":{{"tolerance":0.001,"window_s":2000}}}}}}"#,
         boxes.join(","),
         q * width,
@@ -142,13 +147,27 @@ fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
     let out = floodsph_sph::run(&prepared, &pool, &mut floodsph_sph::NoObserver).unwrap();
     let stations = stations_from_gauges(&prepared.scenario, &out.gauges);
     let e = profile_errors(&stations, &sa, (0.0, case.length_m));
+    let over =
+        errors_over_the_last_part(&prepared.scenario, &out.gauges, &sa, (0.0, case.length_m));
+    let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
+    let vx: Vec<f64> = over.iter().map(|e| e.vx).collect();
+    let ((depth_median, depth_max), (vx_median, vx_max)) =
+        (median_and_max(&depth), median_and_max(&vx));
     let paper = TABLE5[4];
     eprintln!(
-        "M1 2D, 25 m, 100 m wide: {} at t = {} s; Error d {:.3e} at x = {}, Error vx {:.3e} at x = {}, Error vy {:.3e}; volume error {:.2e} %",
+        "M1 2D, 25 m, 100 m wide: {} at t = {} s; Error d {:.3e} at x = {}, Error vx {:.3e} at x = {}, Error vy {:.3e}; volume error {:.2e} %; over the {} outputs of the last quarter: Error d median {depth_median:.3e}, max {depth_max:.3e}; Error vx median {vx_median:.3e}, max {vx_max:.3e}",
         out.summary.status, out.summary.simulated_s, e.depth, e.at_x[0], e.vx, e.at_x[1], e.vy,
-        out.summary.volume.error_pct
+        out.summary.volume.error_pct, over.len()
     );
     assert_eq!(out.summary.particles_lost, 0);
-    assert!(e.depth <= paper.depth / 5.0, "Error d {:e}", e.depth);
-    assert!(e.vx <= paper.vx / 5.0, "Error vx {:e}", e.vx);
+    assert!(
+        over.len() >= 10,
+        "{} outputs in the last quarter",
+        over.len()
+    );
+    assert!(
+        depth_max <= paper.depth / 5.0,
+        "Error d up to {depth_max:e}"
+    );
+    assert!(vx_max <= paper.vx / 5.0, "Error vx up to {vx_max:e}");
 }
