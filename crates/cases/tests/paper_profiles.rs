@@ -10,6 +10,20 @@ use floodsph_cases::{
     inflow_volume_m3, load_scenario, profile_errors, reference_profile, scenarios_dir,
 };
 
+/// Over the outputs of the last quarter of a run: their number, and the median and maximum of
+/// Error d and of Error vx.
+fn last_quarter(
+    scenario: &floodsph_scenario::Scenario,
+    gauges: &[floodsph_results::GaugeSeries],
+    sa: &floodsph_cases::GvfProfile,
+    length_m: f64,
+) -> (usize, (f64, f64), (f64, f64)) {
+    let over = errors_over_the_last_part(scenario, gauges, sa, (0.0, length_m));
+    let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
+    let vx: Vec<f64> = over.iter().map(|e| e.vx).collect();
+    (over.len(), median_and_max(&depth), median_and_max(&vx))
+}
+
 fn check(file: &str, case: GvfCase, table5_row: usize) {
     let prepared = load_scenario(&scenarios_dir().join(file)).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
@@ -18,12 +32,8 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     let stations = stations_from_gauges(&prepared.scenario, &out.gauges);
     let sa = reference_profile(&case);
     let e = profile_errors(&stations, &sa, (0.0, case.length_m));
-    let over =
-        errors_over_the_last_part(&prepared.scenario, &out.gauges, &sa, (0.0, case.length_m));
-    let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
-    let vx: Vec<f64> = over.iter().map(|e| e.vx).collect();
-    let ((depth_median, depth_max), (vx_median, vx_max)) =
-        (median_and_max(&depth), median_and_max(&vx));
+    let (outputs, (depth_median, depth_max), (vx_median, vx_max)) =
+        last_quarter(&prepared.scenario, &out.gauges, &sa, case.length_m);
     let paper = TABLE5[table5_row];
     let expected_inflow = inflow_volume_m3(&prepared.scenario, s.simulated_s);
     // The inflow boundary's own volume (the level boundary downstream may let water in too).
@@ -42,14 +52,10 @@ fn check(file: &str, case: GvfCase, table5_row: usize) {
     );
     eprintln!(
         "  over the {} outputs of the last quarter: Error d median {depth_median:.3e}, max {depth_max:.3e}; Error vx median {vx_median:.3e}, max {vx_max:.3e}",
-        over.len()
+        outputs
     );
     assert_eq!(e.stations, stations.len());
-    assert!(
-        over.len() >= 10,
-        "{} outputs in the last quarter",
-        over.len()
-    );
+    assert!(outputs >= 10, "{} outputs in the last quarter", outputs);
     assert!(
         depth_max <= paper.depth / 5.0,
         "Error d up to {depth_max:e} (last output {:e}) > {:e}",
@@ -147,24 +153,16 @@ fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
     let out = floodsph_sph::run(&prepared, &pool, &mut floodsph_sph::NoObserver).unwrap();
     let stations = stations_from_gauges(&prepared.scenario, &out.gauges);
     let e = profile_errors(&stations, &sa, (0.0, case.length_m));
-    let over =
-        errors_over_the_last_part(&prepared.scenario, &out.gauges, &sa, (0.0, case.length_m));
-    let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
-    let vx: Vec<f64> = over.iter().map(|e| e.vx).collect();
-    let ((depth_median, depth_max), (vx_median, vx_max)) =
-        (median_and_max(&depth), median_and_max(&vx));
+    let (outputs, (depth_median, depth_max), (vx_median, vx_max)) =
+        last_quarter(&prepared.scenario, &out.gauges, &sa, case.length_m);
     let paper = TABLE5[4];
     eprintln!(
         "M1 2D, 25 m, 100 m wide: {} at t = {} s; Error d {:.3e} at x = {}, Error vx {:.3e} at x = {}, Error vy {:.3e}; volume error {:.2e} %; over the {} outputs of the last quarter: Error d median {depth_median:.3e}, max {depth_max:.3e}; Error vx median {vx_median:.3e}, max {vx_max:.3e}",
         out.summary.status, out.summary.simulated_s, e.depth, e.at_x[0], e.vx, e.at_x[1], e.vy,
-        out.summary.volume.error_pct, over.len()
+        out.summary.volume.error_pct, outputs
     );
     assert_eq!(out.summary.particles_lost, 0);
-    assert!(
-        over.len() >= 10,
-        "{} outputs in the last quarter",
-        over.len()
-    );
+    assert!(outputs >= 10, "{} outputs in the last quarter", outputs);
     assert!(
         depth_max <= paper.depth / 5.0,
         "Error d up to {depth_max:e}"

@@ -220,34 +220,22 @@ fn level_boundary_fills_and_drains_a_basin() {
         "boundaries":[{"type":"level","x":0,"level":[[0,0.5],[300,1.0],[600,1.0],[900,0.6]]}],
         "gauges":[{"name":"near","x":5},{"name":"far","x":95}],
         "numerics":{"particle_spacing_m":1}}"#;
-    let stage = |t: f64| {
-        floodsph_scenario::series_at(&[[0.0, 0.5], [300.0, 1.0], [600.0, 1.0], [900.0, 0.6]], t)
-    };
     let p = prepared(json);
     let pool = pool(2);
     let mut sim = floodsph_sph::Simulation::from_scenario(&p, &pool).unwrap();
     let gauges = &p.scenario.gauges;
-    let mut worst_near: f64 = 0.0;
-    let mut held = [(0.0, 0), (0.0, 0)];
+    let mut levels = BasinLevels::default();
     for k in 1..=240 {
         let t = 5.0 * k as f64;
         sim.advance_to(t, &pool).unwrap();
-        let levels = sim.sample_gauges(gauges, 1e-3);
-        let (near, far) = (levels[0].level.expect("wet"), levels[1].level.expect("wet"));
-        worst_near = worst_near.max((near - stage(t)).abs());
-        let window = if t > 450.0 && t <= 600.0 {
-            Some(0)
-        } else if t > 1050.0 {
-            Some(1)
-        } else {
-            None
-        };
-        if let Some(w) = window {
-            held[w].0 += far - stage(t);
-            held[w].1 += 1;
-        }
+        let sampled = sim.sample_gauges(gauges, 1e-3);
+        levels.record(
+            t,
+            sampled[0].level.expect("wet"),
+            sampled[1].level.expect("wet"),
+        );
     }
-    let held_off = held.map(|(sum, n)| sum / n as f64);
+    let (worst_near, held_off) = levels.finish();
     eprintln!(
         "level next to the boundary within {worst_near:.4} m of the stage; far end, averaged once held: {:+.4} m (stage 1.0), {:+.4} m (stage 0.6)",
         held_off[0], held_off[1]
@@ -282,6 +270,41 @@ fn level_edge_fills_and_drains_a_basin_in_2d_with_the_cubic_spline() {
     basin_in_2d(r#""particle_spacing_m":1"#);
 }
 
+/// The stage of the basin tests: 0.5 m, up to 1.0 m over 300 s, held, down to 0.6 m.
+fn basin_stage(t: f64) -> f64 {
+    floodsph_scenario::series_at(&[[0.0, 0.5], [300.0, 1.0], [600.0, 1.0], [900.0, 0.6]], t)
+}
+
+/// What the basin tests judge: the level next to the edge against the stage at every sample,
+/// and the far end's mean departure from it over the last 150 s of each hold.
+#[derive(Default)]
+struct BasinLevels {
+    worst_near: f64,
+    held: [(f64, usize); 2],
+}
+
+impl BasinLevels {
+    fn record(&mut self, t: f64, near: f64, far: f64) {
+        self.worst_near = self.worst_near.max((near - basin_stage(t)).abs());
+        let window = if t > 450.0 && t <= 600.0 {
+            Some(0)
+        } else if t > 1050.0 {
+            Some(1)
+        } else {
+            None
+        };
+        if let Some(w) = window {
+            self.held[w].0 += far - basin_stage(t);
+            self.held[w].1 += 1;
+        }
+    }
+
+    /// The worst departure next to the edge, and the far end's mean one in each hold.
+    fn finish(&self) -> (f64, [f64; 2]) {
+        (self.worst_near, self.held.map(|(sum, n)| sum / n as f64))
+    }
+}
+
 fn basin_in_2d(numerics: &str) {
     let json = r#"{"version":1,"dimensions":2,"duration_s":1200,
         "terrain":{"plane":{"extent":[0,0,100,10],"z0":0.0,"slope_x":0,"slope_y":0}},
@@ -292,29 +315,13 @@ fn basin_in_2d(numerics: &str) {
         "output":{"interval_s":5},
         "numerics":{NUMERICS}}"#
         .replace("NUMERICS", numerics);
-    let stage = |t: f64| {
-        floodsph_scenario::series_at(&[[0.0, 0.5], [300.0, 1.0], [600.0, 1.0], [900.0, 0.6]], t)
-    };
     let out = run(&json, 2);
     let (near, far) = (&out.gauges[0].samples, &out.gauges[1].samples);
-    let mut worst_near: f64 = 0.0;
-    let mut held = [(0.0, 0), (0.0, 0)];
+    let mut levels = BasinLevels::default();
     for (n, f) in near.iter().zip(far) {
-        let t = n.t;
-        worst_near = worst_near.max((n.level.expect("wet") - stage(t)).abs());
-        let window = if t > 450.0 && t <= 600.0 {
-            Some(0)
-        } else if t > 1050.0 {
-            Some(1)
-        } else {
-            None
-        };
-        if let Some(w) = window {
-            held[w].0 += f.level.expect("wet") - stage(t);
-            held[w].1 += 1;
-        }
+        levels.record(n.t, n.level.expect("wet"), f.level.expect("wet"));
     }
-    let held_off = held.map(|(sum, n)| sum / n as f64);
+    let (worst_near, held_off) = levels.finish();
     let s = &out.summary;
     let level = &s.volume.boundaries[0];
     eprintln!(
