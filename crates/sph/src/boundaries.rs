@@ -86,7 +86,7 @@ pub(crate) struct OpenBoundary {
     /// A level edge with water next to it: per row slot, the water nearest the edge, which the
     /// buffer continues beyond it at the stage.
     edge_water: Vec<Option<EdgeWater>>,
-    /// A 2D level edge with slow water next to it: its buffer is a trail (see [`Trail`])
+    /// A 2D level edge with slow water next to it: its buffer is a trail (see [`TrailPoint`])
     /// instead of one column per row slot.
     trailing: bool,
     /// Whether this edge may stand a trail: 2D, and the Wendland kernel (the trail continues
@@ -113,7 +113,7 @@ pub(crate) struct OpenBoundaries {
     /// Water that left through a free or (draining) level edge, carried on beyond it.
     pub(crate) outfall: Outfall,
     /// The trails of the level edges that have one.
-    pub(crate) trail: Trail,
+    pub(crate) trail: Vec<TrailPoint>,
 }
 
 /// A 2D level edge's buffer becomes a trail once the water next to it leaves at an outward
@@ -132,46 +132,16 @@ const TRAIL_OFF: f64 = 0.7;
 /// point that moves back across the edge becomes water again; where a slot's trail ends short
 /// of the kernels' reach it is continued outward at the stage's spacing (its start: the
 /// columns' first points).
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Trail {
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-    pub vx: Vec<f64>,
-    pub vy: Vec<f64>,
-    /// The plan area each stands for.
-    pub area: Vec<f64>,
-    pub boundary: Vec<u16>,
-}
-
-impl Trail {
-    fn push(&mut self, x: f64, y: f64, v: [f64; 2], area: f64, boundary: usize) {
-        self.x.push(x);
-        self.y.push(y);
-        self.vx.push(v[0]);
-        self.vy.push(v[1]);
-        self.area.push(area);
-        self.boundary.push(boundary as u16);
-    }
-
-    fn swap_remove(&mut self, k: usize) {
-        self.x.swap_remove(k);
-        self.y.swap_remove(k);
-        self.vx.swap_remove(k);
-        self.vy.swap_remove(k);
-        self.area.swap_remove(k);
-        self.boundary.swap_remove(k);
-    }
-
-    fn clear_boundary(&mut self, b: usize) {
-        let mut k = 0;
-        while k < self.x.len() {
-            if self.boundary[k] as usize == b {
-                self.swap_remove(k);
-            } else {
-                k += 1;
-            }
-        }
-    }
+/// (A handful of points per slot, walked serially at the boundary step: a plain list.)
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TrailPoint {
+    x: f64,
+    y: f64,
+    v: [f64; 2],
+    /// The plan area it stands for.
+    area: f64,
+    /// The level boundary it stands beyond.
+    boundary: u16,
 }
 
 /// Particles that left through a free or draining level edge. They carry on beyond it at the
@@ -531,7 +501,7 @@ impl OpenBoundaries {
             dim,
             lattice_sum: 1.0,
             outfall: Outfall::default(),
-            trail: Trail::default(),
+            trail: Vec::new(),
         }
     }
 
@@ -727,10 +697,10 @@ impl OpenBoundaries {
             }
         }
         // The trails, at the stage.
-        for j in 0..self.trail.x.len() {
-            let k = self.trail.boundary[j] as usize;
+        for p in &self.trail {
+            let k = p.boundary as usize;
             let o = &self.list[k];
-            let (x, y) = (self.trail.x[j], self.trail.y[j]);
+            let (x, y) = (p.x, p.y);
             let bed_z = o.bed_beyond(x, y, bed, s);
             let depth = stages[k] - bed_z + o.trail_offset_m;
             if depth <= 0.0 {
@@ -741,9 +711,9 @@ impl OpenBoundaries {
                 y,
                 bed_z,
                 depth,
-                area: self.trail.area[j],
-                vx: self.trail.vx[j],
-                vy: self.trail.vy[j],
+                area: p.area,
+                vx: p.v[0],
+                vy: p.v[1],
                 boundary: k as u16,
             });
         }
@@ -979,10 +949,15 @@ impl Simulation {
         // The trails beyond level edges move with the water next to them; a point that crosses
         // back becomes water, one beyond the kernels' reach is dropped.
         let mut emissions: Vec<Seed> = Vec::new();
-        let trail_reach = self.search_radius[..n]
-            .iter()
-            .fold(0.0, |a: f64, &b| a.max(b));
-        if !self.open.trail.x.is_empty() {
+        // How far beyond an edge the kernels inside reach (only where an edge may trail).
+        let trail_reach = if self.open.list.iter().any(|o| o.trail_allowed) {
+            self.search_radius[..n]
+                .iter()
+                .fold(0.0, |a: f64, &b| a.max(b))
+        } else {
+            0.0
+        };
+        if !self.open.trail.is_empty() {
             let spacing = self.open.spacing;
             let dpd = self.params.density_per_depth;
             let slot_water: Vec<Vec<Option<SlotWater>>> = self
@@ -1009,28 +984,29 @@ impl Simulation {
             let open = &mut self.open;
             let trail = &mut open.trail;
             let mut j = 0;
-            while j < trail.x.len() {
-                let b = trail.boundary[j] as usize;
+            while j < trail.len() {
+                let p = &mut trail[j];
+                let b = p.boundary as usize;
                 let o = &mut open.list[b];
-                let slot = o.nearest_slot(o.project(trail.x[j], trail.y[j]).1);
+                let slot = o.nearest_slot(o.project(p.x, p.y).1);
                 if let Some(w) = slot.and_then(|s| slot_water[b].get(s).copied().flatten()) {
-                    (trail.vx[j], trail.vy[j]) = (w.velocity[0], w.velocity[1]);
+                    p.v = w.velocity;
                 }
-                trail.x[j] += dt * trail.vx[j];
-                trail.y[j] += dt * trail.vy[j];
-                let (d, f) = o.project(trail.x[j], trail.y[j]);
+                p.x += dt * p.v[0];
+                p.y += dt * p.v[1];
+                let (d, f) = o.project(p.x, p.y);
                 if d > 0.0 {
                     let stage = match &o.kind {
                         Kind::Level { level } => series_at(level, t1),
                         _ => f64::NAN,
                     };
-                    let depth = stage - self.bed.z(trail.x[j], trail.y[j]);
-                    if depth > 0.0 && self.domain.contains(trail.x[j], trail.y[j]) {
-                        let mass = dpd * depth * trail.area[j];
-                        seed.x.push(trail.x[j]);
-                        seed.y.push(trail.y[j]);
-                        seed.vx.push(trail.vx[j]);
-                        seed.vy.push(trail.vy[j]);
+                    let depth = stage - self.bed.z(p.x, p.y);
+                    if depth > 0.0 && self.domain.contains(p.x, p.y) {
+                        let mass = dpd * depth * p.area;
+                        seed.x.push(p.x);
+                        seed.y.push(p.y);
+                        seed.vx.push(p.v[0]);
+                        seed.vy.push(p.v[1]);
                         seed.mass.push(mass);
                         seed.density.push(dpd * depth);
                         o.inflow_m3 += mass / rho_w;
@@ -1057,13 +1033,13 @@ impl Simulation {
                 let volume = self.mass[i] / rho_w;
                 self.open.book_exit(b as usize, volume);
                 if self.open.list[b as usize].trailing {
-                    self.open.trail.push(
-                        self.x[i],
-                        self.y[i],
-                        [self.vx[i], self.vy[i]],
-                        self.mass[i] / self.density[i],
-                        b as usize,
-                    );
+                    self.open.trail.push(TrailPoint {
+                        x: self.x[i],
+                        y: self.y[i],
+                        v: [self.vx[i], self.vy[i]],
+                        area: self.mass[i] / self.density[i],
+                        boundary: b,
+                    });
                     continue;
                 }
                 if !matches!(self.open.list[b as usize].kind, Kind::Free { .. }) {
@@ -1299,7 +1275,13 @@ impl OpenBoundary {
     /// Trail or columns for a level edge (a trail only in 2D), from the Froude number of the
     /// water next to it across the edge (its mean outward one to start a trail, its mean
     /// absolute one to end it); the trail of one that goes back to columns is dropped.
-    fn choose_buffer(&mut self, k: usize, edge: &[Option<EdgeWater>], dim: u8, trail: &mut Trail) {
+    fn choose_buffer(
+        &mut self,
+        k: usize,
+        edge: &[Option<EdgeWater>],
+        dim: u8,
+        trail: &mut Vec<TrailPoint>,
+    ) {
         if dim != 2 || !self.trail_allowed {
             return;
         }
@@ -1319,7 +1301,7 @@ impl OpenBoundary {
         let (outward, across) = (outward / count as f64, across / count as f64);
         if self.trailing && across > TRAIL_OFF {
             self.trailing = false;
-            trail.clear_boundary(k);
+            trail.retain(|p| p.boundary as usize != k);
         } else if !self.trailing && (TRAIL_ON.0..=TRAIL_ON.1).contains(&outward) {
             self.trailing = true;
         }
@@ -1333,23 +1315,27 @@ impl OpenBoundary {
         k: usize,
         edge: &[Option<EdgeWater>],
         start: &TrailStart<'_>,
-        trail: &mut Trail,
+        trail: &mut Vec<TrailPoint>,
     ) {
         let along = self.slot_width(start.dim);
         // Per slot: the outermost point's distance into the domain, area and velocity.
         let mut outer: Vec<Option<(f64, f64, [f64; 2])>> = vec![None; self.row.len()];
-        for j in 0..trail.x.len() {
-            if trail.boundary[j] as usize != k {
-                continue;
-            }
-            let (d, f) = self.project(trail.x[j], trail.y[j]);
+        for p in trail.iter().filter(|p| p.boundary as usize == k) {
+            let (d, f) = self.project(p.x, p.y);
             let Some(slot) = self.nearest_slot(f) else {
                 continue;
             };
             if outer[slot].is_none_or(|o| d < o.0) {
-                outer[slot] = Some((d, trail.area[j], [trail.vx[j], trail.vy[j]]));
+                outer[slot] = Some((d, p.area, p.v));
             }
         }
+        let point = |x, y, v, area| TrailPoint {
+            x,
+            y,
+            v,
+            area,
+            boundary: k as u16,
+        };
         for (slot, e) in edge.iter().enumerate() {
             let Some(e) = e else { continue };
             if e.gate_depth <= 0.0 {
@@ -1372,7 +1358,7 @@ impl OpenBoundary {
                         }
                         if d < 0.0 {
                             let area = e.mass / (e.density_per_depth * c.depth);
-                            trail.push(c.x, c.y, [e.vx, e.vy], area, k);
+                            trail.push(point(c.x, c.y, [e.vx, e.vy], area));
                         }
                     }
                 }
@@ -1382,7 +1368,7 @@ impl OpenBoundary {
                     let mut d = d_outer - step;
                     while d > -start.reach {
                         let (x, y) = (p[0] + d * self.inward[0], p[1] + d * self.inward[1]);
-                        trail.push(x, y, velocity, area, k);
+                        trail.push(point(x, y, velocity, area));
                         d -= step;
                     }
                 }
@@ -1848,7 +1834,7 @@ impl Simulation {
     /// few wave crossings of a kernel (the water next to the edge, not in lanes, reads a trail
     /// at the stage a little off it).
     pub(crate) fn read_trailing_edges(&mut self, dt: f64) {
-        if self.open.trail.x.is_empty() {
+        if self.open.trail.is_empty() {
             return;
         }
         for k in 0..self.open.list.len() {
