@@ -877,6 +877,28 @@ impl Simulation {
         // The outfall carries on; what is a reach beyond its edge is gone.
         let dt = t1 - t0;
         let reach_spacings = 2.0 * SEARCH_MARGIN * self.params.smoothing_ratio;
+        // Per row slot of each free or trailing level edge, the water next to it: what its
+        // outfall or trail moves with.
+        let edge_water: Vec<Vec<Option<SlotWater>>> = self
+            .open
+            .list
+            .iter()
+            .map(|o| {
+                if matches!(o.kind, Kind::Free { .. }) || o.trailing {
+                    o.edge_water(
+                        &self.x,
+                        &self.y,
+                        &self.vx,
+                        &self.vy,
+                        &self.density,
+                        &self.exited,
+                        self.open.spacing,
+                    )
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
         {
             // Beyond a free edge the flow continues with the velocity of the water next to it
             // (zero gradient), but where the bed falls outward with friction never slower
@@ -885,23 +907,6 @@ impl Simulation {
             // uniform flow passes unchanged. On a flat or rising bed the edge is transmissive;
             // an overfall (a brink) lets water out at least at the critical speed.
             let dpd = self.params.density_per_depth;
-            let edge_water: Vec<Vec<Option<SlotWater>>> = self
-                .open
-                .list
-                .iter()
-                .map(|o| match o.kind {
-                    Kind::Free { .. } => o.edge_water(
-                        &self.x,
-                        &self.y,
-                        &self.vx,
-                        &self.vy,
-                        &self.density,
-                        &self.exited,
-                        self.open.spacing,
-                    ),
-                    _ => Vec::new(),
-                })
-                .collect();
             let dim = self.open.dim;
             let out = &mut self.open.outfall;
             let list = &self.open.list;
@@ -958,28 +963,7 @@ impl Simulation {
             0.0
         };
         if !self.open.trail.is_empty() {
-            let spacing = self.open.spacing;
             let dpd = self.params.density_per_depth;
-            let slot_water: Vec<Vec<Option<SlotWater>>> = self
-                .open
-                .list
-                .iter()
-                .map(|o| {
-                    if o.trailing {
-                        o.edge_water(
-                            &self.x,
-                            &self.y,
-                            &self.vx,
-                            &self.vy,
-                            &self.density,
-                            &self.exited,
-                            spacing,
-                        )
-                    } else {
-                        Vec::new()
-                    }
-                })
-                .collect();
             let mut seed = Seed::default();
             let open = &mut self.open;
             let trail = &mut open.trail;
@@ -989,7 +973,7 @@ impl Simulation {
                 let b = p.boundary as usize;
                 let o = &mut open.list[b];
                 let slot = o.nearest_slot(o.project(p.x, p.y).1);
-                if let Some(w) = slot.and_then(|s| slot_water[b].get(s).copied().flatten()) {
+                if let Some(w) = slot.and_then(|s| edge_water[b].get(s).copied().flatten()) {
                     p.v = w.velocity;
                 }
                 p.x += dt * p.v[0];
