@@ -16,6 +16,8 @@ pub struct Kernel {
     dim: u8,
     sigma: f64,
     shape: Shape,
+    /// See [`Kernel::half_cut_centroid`]: integrated once, here.
+    half_cut_centroid: f64,
 }
 
 /// The kernel's shape and dimension in one (each has its own polynomial).
@@ -36,7 +38,16 @@ impl Kernel {
             (KernelShape::WendlandC2, 1) => (Shape::Wendland1d, 5.0 / 8.0),
             (KernelShape::WendlandC2, _) => (Shape::Wendland2d, 7.0 / (4.0 * std::f64::consts::PI)),
         };
-        Kernel { dim, sigma, shape }
+        let mut kernel = Kernel {
+            dim,
+            sigma,
+            shape,
+            half_cut_centroid: 0.75,
+        };
+        if shape != Shape::CubicSpline {
+            kernel.half_cut_centroid = kernel.integrate_half_cut_centroid();
+        }
+        kernel
     }
 
     /// The cubic spline (the default kernel).
@@ -120,10 +131,12 @@ impl Kernel {
     /// (π/4) ∫ q² |W'| dq / ∫ q |W'| dq. The cubic spline's is 0.75 in 1D and 0.73 in 2D, and
     /// kept at 0.75 for both (as it always was); the Wendland kernel's, 0.80 and 0.67, is
     /// integrated.
+    #[inline]
     pub fn half_cut_centroid(&self) -> f64 {
-        if self.shape == Shape::CubicSpline {
-            return 0.75;
-        }
+        self.half_cut_centroid
+    }
+
+    fn integrate_half_cut_centroid(&self) -> f64 {
         let samples = 20_000;
         let (mut moment, mut weight) = (0.0, 0.0);
         for k in 0..samples {

@@ -74,9 +74,6 @@ pub struct Params {
 pub struct Simulation {
     pub(crate) params: Params,
     kernel: Kernel,
-    /// Where dry ground cuts a kernel off, the missing part's centroid, in units of h
-    /// ([`Kernel::half_cut_centroid`]).
-    half_cut_centroid: f64,
     /// The pressure term g / (2 ρw Ω) of water on a regular lattice at the initial smoothing
     /// ratio: the buffers beyond inflow and level edges stand on such lattices, and must push
     /// as the water they continue does (Ω is 1.02 in 1D and 0.99 in 2D at h = 1.2 spacings;
@@ -221,7 +218,6 @@ impl Simulation {
         let buffer_pressure = GRAVITY / (2.0 * params.density_per_depth * lattice_omega);
         let mut sim = Simulation {
             kernel,
-            half_cut_centroid: kernel.half_cut_centroid(),
             buffer_pressure,
             bed: BedSurface::new(&prepared.bed),
             manning: prepared.manning.clone(),
@@ -1323,7 +1319,6 @@ impl Simulation {
         // Every point array cut to one length: one bounds check per neighbour serves them all.
         let inputs = ForceInputs {
             kernel: self.kernel,
-            half_cut_centroid: self.half_cut_centroid,
             dpd: self.params.density_per_depth,
             points: &self.pair_points[..total],
             grad: &self.velocity_gradient[..total],
@@ -1446,9 +1441,6 @@ fn between(a: f64, lo: f64, hi: f64) -> f64 {
 /// What the force pass reads (see [`Simulation::compute_forces`]).
 struct ForceInputs<'a> {
     kernel: Kernel,
-    /// Where dry ground cuts a kernel off, the missing part's centroid, in units of h
-    /// ([`Kernel::half_cut_centroid`]).
-    half_cut_centroid: f64,
     dpd: f64,
     points: &'a [PairPoint],
     grad: &'a [[f64; 4]],
@@ -1623,7 +1615,7 @@ impl ForceInputs<'_> {
         // M is the lattice's small error, not a missing part, and nothing is added.
         let m_norm = (mx * mx + my * my).sqrt();
         let rise = if m_norm > 0.0 {
-            let c = self.half_cut_centroid * hi / m_norm;
+            let c = self.kernel.half_cut_centroid() * hi / m_norm;
             // Both elevations pointwise: the smoothed bed's shift is the same for the two.
             (self.surface.z(xi - c * mx, yi - c * my) - b.z).min(rho_i / dpd)
         } else {
