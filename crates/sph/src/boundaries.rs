@@ -1739,6 +1739,51 @@ impl OpenBoundary {
     }
 }
 
+impl Simulation {
+    /// Feed each trail's depth back from the depth read on its segment: the trail stands at
+    /// the stage plus an offset that the reading's departure from the stage integrates over a
+    /// few wave crossings of a kernel (the water next to the edge, not in lanes, reads a trail
+    /// at the stage a little off it).
+    pub(crate) fn read_trailing_edges(&mut self, dt: f64) {
+        if self.open.trail.is_empty() {
+            return;
+        }
+        for k in 0..self.open.list.len() {
+            let o = &self.open.list[k];
+            if !o.trailing {
+                continue;
+            }
+            let stage = self.stage[k];
+            let (mut read, mut want, mut count) = (0.0, 0.0, 0);
+            for p in &o.row {
+                let gate = stage - self.bed.z(p[0], p[1]);
+                if gate <= 0.0 {
+                    continue;
+                }
+                if let Some((depth, _, _)) = crate::observe::interpolate(self, p[0], p[1]) {
+                    read += depth;
+                    want += gate;
+                    count += 1;
+                }
+            }
+            if count == 0 {
+                continue;
+            }
+            let (read, want) = (read / count as f64, want / count as f64);
+            let h = self.params.smoothing_ratio * self.open.spacing;
+            let tau = TRAIL_FEEDBACK_CROSSINGS * 2.0 * h / (GRAVITY * want).sqrt();
+            let o = &mut self.open.list[k];
+            o.trail_offset_m = (o.trail_offset_m + dt / tau * (want - read))
+                .clamp(-TRAIL_OFFSET_LIMIT * want, TRAIL_OFFSET_LIMIT * want);
+        }
+    }
+}
+
+/// The trail's feedback integrates over this many wave crossings of a kernel's support.
+const TRAIL_FEEDBACK_CROSSINGS: f64 = 10.0;
+/// The trail's offset stays within this fraction of the stage's depth.
+const TRAIL_OFFSET_LIMIT: f64 = 0.2;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1811,48 +1856,3 @@ mod tests {
         assert!((e.density[0] - 100.0).abs() < 1e-9);
     }
 }
-
-impl Simulation {
-    /// Feed each trail's depth back from the depth read on its segment: the trail stands at
-    /// the stage plus an offset that the reading's departure from the stage integrates over a
-    /// few wave crossings of a kernel (the water next to the edge, not in lanes, reads a trail
-    /// at the stage a little off it).
-    pub(crate) fn read_trailing_edges(&mut self, dt: f64) {
-        if self.open.trail.is_empty() {
-            return;
-        }
-        for k in 0..self.open.list.len() {
-            let o = &self.open.list[k];
-            if !o.trailing {
-                continue;
-            }
-            let stage = self.stage[k];
-            let (mut read, mut want, mut count) = (0.0, 0.0, 0);
-            for p in &o.row {
-                let gate = stage - self.bed.z(p[0], p[1]);
-                if gate <= 0.0 {
-                    continue;
-                }
-                if let Some((depth, _, _)) = crate::observe::interpolate(self, p[0], p[1]) {
-                    read += depth;
-                    want += gate;
-                    count += 1;
-                }
-            }
-            if count == 0 {
-                continue;
-            }
-            let (read, want) = (read / count as f64, want / count as f64);
-            let h = self.params.smoothing_ratio * self.open.spacing;
-            let tau = TRAIL_FEEDBACK_CROSSINGS * 2.0 * h / (GRAVITY * want).sqrt();
-            let o = &mut self.open.list[k];
-            o.trail_offset_m = (o.trail_offset_m + dt / tau * (want - read))
-                .clamp(-TRAIL_OFFSET_LIMIT * want, TRAIL_OFFSET_LIMIT * want);
-        }
-    }
-}
-
-/// The trail's feedback integrates over this many wave crossings of a kernel's support.
-const TRAIL_FEEDBACK_CROSSINGS: f64 = 10.0;
-/// The trail's offset stays within this fraction of the stage's depth.
-const TRAIL_OFFSET_LIMIT: f64 = 0.2;
