@@ -1,6 +1,7 @@
 //! Observers: point and line gauges, the maximum-depth grid, sampled from the particles by
 //! kernel sums.
 
+use crate::kernel::{Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D};
 use crate::sim::Simulation;
 use floodsph_results::{GaugeKind, GaugeSample};
 use floodsph_scenario::{Bed, Gauge, Grid, Prepared};
@@ -410,13 +411,22 @@ impl ExtentGrids {
 
     /// Bring the grids up to date with the particles at time `sim.t`.
     pub(crate) fn update(&mut self, sim: &Simulation) {
+        // The cells sum the run's kernel, its shape fixed per loop (see `add_row`).
+        match sim.kernel().shape() {
+            Shape::CubicSpline => self.update_with::<CUBIC_SPLINE>(sim),
+            Shape::Wendland1d => self.update_with::<WENDLAND_1D>(sim),
+            Shape::Wendland2d => self.update_with::<WENDLAND_2D>(sim),
+        }
+    }
+
+    fn update_with<const SHAPE: u8>(&mut self, sim: &Simulation) {
         let g = &self.max_depth;
         let (ncols, nrows, cs, gx0, gy0) = (g.ncols, g.nrows, g.cell_size, g.x0, g.y0);
         if ncols == 0 || nrows == 0 || g.values.len() != ncols * nrows {
             return;
         }
         if self.one_d {
-            self.update_1d(sim);
+            self.update_1d::<SHAPE>(sim);
             return;
         }
         let points = sim.x.len();
@@ -523,7 +533,15 @@ impl ExtentGrids {
                         let (first, len) = ((k - first_row) * ncols + a, b + 1 - a);
                         let x_first = gx0 + (a as f64 + 0.5) * cs - x;
                         let row = sums.part(first..first + len);
-                        row.add_row(x_first, cs, dy * dy, inv_h, mass_w, volume_w, (vx, vy));
+                        row.add_row::<SHAPE>(
+                            x_first,
+                            cs,
+                            dy * dy,
+                            inv_h,
+                            mass_w,
+                            volume_w,
+                            (vx, vy),
+                        );
                     }
                 }
                 if k_lo > k_hi {
@@ -546,7 +564,7 @@ impl ExtentGrids {
     /// [`Self::update`] along a channel: one row of cells, every point scattered in order and
     /// no bands (the same sums in the same order as the 2D path would make, so the same bits),
     /// which in 1D, with a handful of neighbours per particle, was a fifth of a step.
-    fn update_1d(&mut self, sim: &Simulation) {
+    fn update_1d<const SHAPE: u8>(&mut self, sim: &Simulation) {
         let g = &self.max_depth;
         let (ncols, cs, gx0) = (g.ncols, g.cell_size, g.x0);
         let sigma = sim.kernel().w(0.0, 1.0);
@@ -563,7 +581,7 @@ impl ExtentGrids {
             let inv_h = 1.0 / h;
             let (mass_w, volume_w) = (mass * sigma * inv_h, volume * sigma * inv_h);
             let x_first = gx0 + (a as f64 + 0.5) * cs - x;
-            sums.part(a..b + 1).add_row(
+            sums.part(a..b + 1).add_row::<SHAPE>(
                 x_first,
                 cs,
                 0.0,
@@ -631,10 +649,12 @@ impl<'a> CellSums<'a> {
     }
 
     /// Add one point's kernel to these cells, the first `x_first` from it along x, all `dy2`
-    /// (squared) across; `mass_w` and `volume_w` are its mass and volume times σ / h^D.
+    /// (squared) across; `mass_w` and `volume_w` are its mass and volume times σ / h^D, and
+    /// the kernel's shape is `SHAPE` (a [`crate::kernel`] code), fixed at compile time so that
+    /// each shape's loop vectorizes as the cubic spline's did.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn add_row(
+    fn add_row<const SHAPE: u8>(
         self,
         x_first: f64,
         cs: f64,
@@ -647,17 +667,34 @@ impl<'a> CellSums<'a> {
         let len = self.mass.len();
         let (m, v) = (self.mass, &mut self.volume[..len]);
         let (mx, my) = (&mut self.volume_vx[..len], &mut self.volume_vy[..len]);
-        // W(q, 1) = σ f(q), f = (2 - q)+^3 / 4 - (1 - q)+^3: the cubic spline without a
-        // branch. Indexed, over slices of one length, with an i32 column (a usize converts to
-        // f64 in several instructions), so that it can vectorize.
+        // W(q, 1) = σ f(q) with f(0) = 1, without a branch: the cubic spline's
+        // f = (2 - q)+^3 / 4 - (1 - q)+^3, Wendland C2's t^3 (1 + 3q/2) in 1D and
+        // t^4 (1 + 2q) in 2D with t = (1 - q/2)+. Indexed, over slices of one length, with an
+        // i32 column (a usize converts to f64 in several instructions), so that it can
+        // vectorize.
         for c in 0..len {
             let dx = x_first + (c as i32) as f64 * cs;
             let q = (dx * dx + dy2).sqrt() * inv_h;
             // Zero beyond the support (q >= 2): the chord's end cells may be.
-            let (t2, t1) = (2.0 - q, 1.0 - q);
-            let t2 = if t2 > 0.0 { t2 } else { 0.0 };
-            let t1 = if t1 > 0.0 { t1 } else { 0.0 };
-            let f = 0.25 * t2 * t2 * t2 - t1 * t1 * t1;
+            let f = match SHAPE {
+                CUBIC_SPLINE => {
+                    let (t2, t1) = (2.0 - q, 1.0 - q);
+                    let t2 = if t2 > 0.0 { t2 } else { 0.0 };
+                    let t1 = if t1 > 0.0 { t1 } else { 0.0 };
+                    0.25 * t2 * t2 * t2 - t1 * t1 * t1
+                }
+                WENDLAND_1D => {
+                    let t = 1.0 - 0.5 * q;
+                    let t = if t > 0.0 { t } else { 0.0 };
+                    t * t * t * (1.5 * q + 1.0)
+                }
+                _ => {
+                    let t = 1.0 - 0.5 * q;
+                    let t = if t > 0.0 { t } else { 0.0 };
+                    let t2 = t * t;
+                    t2 * t2 * (2.0 * q + 1.0)
+                }
+            };
             let vw = volume_w * f;
             m[c] += mass_w * f;
             v[c] += vw;
@@ -909,5 +946,25 @@ mod tests {
             "initial_water": [ { "box": [0, 4], "depth": 1 } ],
             "numerics": { "particle_spacing_m": 0.05 } }"#;
         scatter_matches_gather(channel, 80);
+    }
+
+    /// The grids sum the run's own kernel: with the Wendland C2 kernel they once summed the
+    /// cubic spline's shape at Wendland's normalisation: uniform water read 22.5 % deep in 2D
+    /// and 6.25 % shallow in 1D.
+    #[test]
+    fn scatter_equals_gather_with_the_wendland_kernel() {
+        let plane = r#"{ "version": 1, "dimensions": 2, "duration_s": 1,
+            "terrain": { "plane": { "extent": [0, 0, 6, 3], "z0": 0 } }, "manning": 0,
+            "initial_water": [ { "box": [0, 0, 2, 3], "depth": 0.4 } ],
+            "output": { "extent_cell_size_m": 0.07 },
+            "numerics": { "particle_spacing_m": 0.15, "kernel": "wendland_c2",
+                          "smoothing_ratio": 2.4 } }"#;
+        scatter_matches_gather(plane, 30);
+        let channel = r#"{ "version": 1, "dimensions": 1, "duration_s": 1,
+            "terrain": { "plane": { "extent": [0, 10], "z0": 0 } }, "manning": 0,
+            "initial_water": [ { "box": [0, 4], "depth": 1 } ],
+            "numerics": { "particle_spacing_m": 0.05, "kernel": "wendland_c2",
+                          "smoothing_ratio": 2.0 } }"#;
+        scatter_matches_gather(channel, 60);
     }
 }
