@@ -650,8 +650,8 @@ impl<'a> CellSums<'a> {
 
     /// Add one point's kernel to these cells, the first `x_first` from it along x, all `dy2`
     /// (squared) across; `mass_w` and `volume_w` are its mass and volume times σ / h^D, and
-    /// the kernel's shape is `SHAPE` (a [`crate::kernel`] code), fixed at compile time so that
-    /// each shape's loop vectorizes as the cubic spline's did.
+    /// the kernel's shape is `SHAPE` (a [`crate::kernel`] code), fixed at compile time: the
+    /// loop over the cells reads no shape (the cubic spline's is the loop it always was).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn add_row<const SHAPE: u8>(
