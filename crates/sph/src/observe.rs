@@ -935,17 +935,8 @@ mod tests {
 
     #[test]
     fn scatter_equals_gather_on_a_finer_extent_grid_and_in_1d() {
-        let plane = r#"{ "version": 1, "dimensions": 2, "duration_s": 1,
-            "terrain": { "plane": { "extent": [0, 0, 6, 3], "z0": 0 } }, "manning": 0,
-            "initial_water": [ { "box": [0, 0, 2, 3], "depth": 0.4 } ],
-            "output": { "extent_cell_size_m": 0.07 },
-            "numerics": { "particle_spacing_m": 0.15 } }"#;
-        scatter_matches_gather(plane, 40);
-        let channel = r#"{ "version": 1, "dimensions": 1, "duration_s": 1,
-            "terrain": { "plane": { "extent": [0, 10], "z0": 0 } }, "manning": 0,
-            "initial_water": [ { "box": [0, 4], "depth": 1 } ],
-            "numerics": { "particle_spacing_m": 0.05 } }"#;
-        scatter_matches_gather(channel, 80);
+        scatter_matches_gather(&plane_on_a_finer_grid(""), 40);
+        scatter_matches_gather(&channel_1d(""), 80);
     }
 
     /// The grids sum the run's own kernel: with the Wendland C2 kernel they once summed the
@@ -953,18 +944,31 @@ mod tests {
     /// and 6.25 % shallow in 1D.
     #[test]
     fn scatter_equals_gather_with_the_wendland_kernel() {
-        let plane = r#"{ "version": 1, "dimensions": 2, "duration_s": 1,
-            "terrain": { "plane": { "extent": [0, 0, 6, 3], "z0": 0 } }, "manning": 0,
-            "initial_water": [ { "box": [0, 0, 2, 3], "depth": 0.4 } ],
-            "output": { "extent_cell_size_m": 0.07 },
-            "numerics": { "particle_spacing_m": 0.15, "kernel": "wendland_c2",
-                          "smoothing_ratio": 2.4 } }"#;
-        scatter_matches_gather(plane, 30);
-        let channel = r#"{ "version": 1, "dimensions": 1, "duration_s": 1,
-            "terrain": { "plane": { "extent": [0, 10], "z0": 0 } }, "manning": 0,
-            "initial_water": [ { "box": [0, 4], "depth": 1 } ],
-            "numerics": { "particle_spacing_m": 0.05, "kernel": "wendland_c2",
-                          "smoothing_ratio": 2.0 } }"#;
-        scatter_matches_gather(channel, 60);
+        let wendland =
+            |ratio: f64| format!(r#", "kernel": "wendland_c2", "smoothing_ratio": {ratio}"#);
+        scatter_matches_gather(&plane_on_a_finer_grid(&wendland(2.4)), 30);
+        scatter_matches_gather(&channel_1d(&wendland(2.0)), 60);
+    }
+
+    /// A 2D dam break on a plane, its extent grid finer than the particles; `numerics` extra
+    /// fields (each after a comma).
+    fn plane_on_a_finer_grid(numerics: &str) -> String {
+        format!(
+            r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
+            "terrain": {{ "plane": {{ "extent": [0, 0, 6, 3], "z0": 0 }} }}, "manning": 0,
+            "initial_water": [ {{ "box": [0, 0, 2, 3], "depth": 0.4 }} ],
+            "output": {{ "extent_cell_size_m": 0.07 }},
+            "numerics": {{ "particle_spacing_m": 0.15{numerics} }} }}"#
+        )
+    }
+
+    /// A 1D dam break (see [`plane_on_a_finer_grid`]).
+    fn channel_1d(numerics: &str) -> String {
+        format!(
+            r#"{{ "version": 1, "dimensions": 1, "duration_s": 1,
+            "terrain": {{ "plane": {{ "extent": [0, 10], "z0": 0 }} }}, "manning": 0,
+            "initial_water": [ {{ "box": [0, 4], "depth": 1 }} ],
+            "numerics": {{ "particle_spacing_m": 0.05{numerics} }} }}"#
+        )
     }
 }
