@@ -314,9 +314,62 @@ pub fn gradient_factor_of<const SHAPE: u8>(inv_h: f64, dw_norm: f64, r: f64, inv
     dw_norm * f * inv_r
 }
 
+/// W(q, 1) / σ (1 at q = 0, zero from q = 2 on) for a shape fixed at compile time, without a
+/// branch, for loops over many cells that should vectorize (the extent grids): the cubic
+/// spline's (2 − q)+³ / 4 − (1 − q)+³, Wendland C2's t³ (1 + 3q/2) in 1D and t⁴ (1 + 2q) in 2D,
+/// t = (1 − q/2)+. The grids once wrote the cubic spline's in their own loop and summed it for
+/// Wendland runs too: keep every shape's pieces here, beside [`KernelAt::w_and_dw`].
+#[inline(always)]
+pub fn unit_w_of<const SHAPE: u8>(q: f64) -> f64 {
+    match Shape::of_code(SHAPE) {
+        Shape::CubicSpline => {
+            let (t2, t1) = (2.0 - q, 1.0 - q);
+            let t2 = if t2 > 0.0 { t2 } else { 0.0 };
+            let t1 = if t1 > 0.0 { t1 } else { 0.0 };
+            0.25 * t2 * t2 * t2 - t1 * t1 * t1
+        }
+        Shape::Wendland1d => {
+            let t = 1.0 - 0.5 * q;
+            let t = if t > 0.0 { t } else { 0.0 };
+            t * t * t * (1.5 * q + 1.0)
+        }
+        Shape::Wendland2d => {
+            let t = 1.0 - 0.5 * q;
+            let t = if t > 0.0 { t } else { 0.0 };
+            let t2 = t * t;
+            t2 * t2 * (2.0 * q + 1.0)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The branch-free unit shape is the kernel's own, for every shape in 1D and 2D.
+    #[test]
+    fn unit_shape_is_the_kernels() {
+        for shape in SHAPES {
+            for dim in [1, 2] {
+                let k = Kernel::new(dim, shape);
+                let unit = |q: f64| match k.shape() {
+                    Shape::CubicSpline => unit_w_of::<CUBIC_SPLINE>(q),
+                    Shape::Wendland1d => unit_w_of::<WENDLAND_1D>(q),
+                    Shape::Wendland2d => unit_w_of::<WENDLAND_2D>(q),
+                };
+                let h = 0.7;
+                for i in 0..=250 {
+                    let q = 0.01 * i as f64;
+                    let expected = k.w(q * h, h) / k.w(0.0, h);
+                    assert!(
+                        (unit(q) - expected).abs() < 1e-12,
+                        "{shape:?} {dim}D at q = {q}: {} against {expected}",
+                        unit(q)
+                    );
+                }
+            }
+        }
+    }
 
     const SHAPES: [KernelShape; 2] = [KernelShape::CubicSpline, KernelShape::WendlandC2];
 

@@ -1,7 +1,7 @@
 //! Observers: point and line gauges, the maximum-depth grid, sampled from the particles by
 //! kernel sums.
 
-use crate::kernel::{Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D};
+use crate::kernel::{unit_w_of, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D};
 use crate::sim::Simulation;
 use floodsph_results::{GaugeKind, GaugeSample};
 use floodsph_scenario::{Bed, Gauge, Grid, Prepared};
@@ -667,34 +667,14 @@ impl<'a> CellSums<'a> {
         let len = self.mass.len();
         let (m, v) = (self.mass, &mut self.volume[..len]);
         let (mx, my) = (&mut self.volume_vx[..len], &mut self.volume_vy[..len]);
-        // W(q, 1) = σ f(q) with f(0) = 1, without a branch: the cubic spline's
-        // f = (2 - q)+^3 / 4 - (1 - q)+^3, Wendland C2's t^3 (1 + 3q/2) in 1D and
-        // t^4 (1 + 2q) in 2D with t = (1 - q/2)+. Indexed, over slices of one length, with an
-        // i32 column (a usize converts to f64 in several instructions), so that it can
-        // vectorize.
+        // W(q, 1) = σ f(q), f the kernel's branch-free unit shape. Indexed, over slices of
+        // one length, with an i32 column (a usize converts to f64 in several instructions), so
+        // that it can vectorize.
         for c in 0..len {
             let dx = x_first + (c as i32) as f64 * cs;
             let q = (dx * dx + dy2).sqrt() * inv_h;
             // Zero beyond the support (q >= 2): the chord's end cells may be.
-            let f = match SHAPE {
-                CUBIC_SPLINE => {
-                    let (t2, t1) = (2.0 - q, 1.0 - q);
-                    let t2 = if t2 > 0.0 { t2 } else { 0.0 };
-                    let t1 = if t1 > 0.0 { t1 } else { 0.0 };
-                    0.25 * t2 * t2 * t2 - t1 * t1 * t1
-                }
-                WENDLAND_1D => {
-                    let t = 1.0 - 0.5 * q;
-                    let t = if t > 0.0 { t } else { 0.0 };
-                    t * t * t * (1.5 * q + 1.0)
-                }
-                _ => {
-                    let t = 1.0 - 0.5 * q;
-                    let t = if t > 0.0 { t } else { 0.0 };
-                    let t2 = t * t;
-                    t2 * t2 * (2.0 * q + 1.0)
-                }
-            };
+            let f = unit_w_of::<SHAPE>(q);
             let vw = volume_w * f;
             m[c] += mass_w * f;
             v[c] += vw;
