@@ -169,3 +169,100 @@ fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
     );
     assert!(vx_max <= paper.vx / 5.0, "Error vx up to {vx_max:e}");
 }
+
+/// The 1D level edge where the water leaving spreads out: M2's control (CASES.md A, 1 m stage,
+/// Froude 0.8) at the end of a 3 km copy of the channel's last stretch, at 6.25 m spacing,
+/// started on the semi-analytical profile in 250 m boxes. Near the control the water is 2.8
+/// times shallower than where its mass was laid out, so its particles stand 2.8 nominal
+/// spacings apart. The edge once looked for its water within two nominal spacings only, found
+/// none half the time and stood the buffer of a dry bed there (the dam-break gate, 4/9 of the
+/// stage): the depth next to the edge read 0.44 m and the whole profile stood as if the control
+/// were 15 m upstream (Error d 2.7e-2 here, and at 25 m and 12.5 m as much as at 100 m). The
+/// edge now looks within two of the water's own spacings. Bars: Error d within 1 km of the
+/// control at most Table 5's M2 1D bar (a fifth of the paper's 100 m figure) at every output of
+/// the last quarter, and the depth 1 m inside the edge never 3 % below the stage nor 15 % above
+/// it (the hand-over's swing: a particle leaves every 8.5 s, and the water next to the edge is
+/// deeper than the stage until it goes). Reached: Error d at most 7.7e-3 (median 7.2e-3), the
+/// depth next to the edge 1.013 to 1.120 m.
+#[test]
+fn m2_1d_level_edge_holds_its_stage_where_the_water_spreads_out() {
+    let case = floodsph_cases::paper::GvfCase {
+        length_m: 3000.0,
+        ..M2_1D
+    };
+    let sa = reference_profile(&case);
+    let (spacing, q, stage) = (6.25, sa.q, case.downstream_depth_m);
+    let boxes: Vec<String> = (0..12)
+        .map(|k| {
+            let d = sa.depth_at(250.0 * k as f64 + 125.0);
+            format!(
+                r#"{{"box":[{},{}],"depth":{d},"velocity":[{}]}}"#,
+                250 * k,
+                250 * (k + 1),
+                q / d
+            )
+        })
+        .collect();
+    let mut gauges: Vec<String> = (0..30)
+        .map(|k| {
+            let x = 2050.0 + 30.0 * k as f64;
+            format!(r#"{{"name":"x{x}","x":{x}}}"#)
+        })
+        .collect();
+    gauges.push(r#"{"name":"edge","x":2999}"#.into());
+    let json = format!(
+        r#"{{"version":1,"dimensions":1,"duration_s":6000,
+        "terrain":{{"plane":{{"extent":[0,3000],"z0":3.0,"slope_x":-0.001}}}},
+        "channel":{{"width_m":1}},
+        "manning":{},
+        "initial_water":[{}],
+        "boundaries":[{{"type":"inflow","x":0,"discharge":[[0,{q}]]}},
+                      {{"type":"level","x":3000,"level":[[0,{stage}]]}}],
+        "gauges":[{}],
+        "output":{{"interval_s":100}},
+        "numerics":{{"particle_spacing_m":{spacing}}}}}"#,
+        case.manning,
+        boxes.join(","),
+        gauges.join(",")
+    );
+    let scenario = floodsph_scenario::parse(&json).unwrap();
+    let prepared =
+        floodsph_scenario::prepare(&scenario, floodsph_scenario::FileAccess::Denied).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let out = floodsph_sph::run(&prepared, &pool, &mut floodsph_sph::NoObserver).unwrap();
+    let window = (2000.0, 2950.0);
+    let over = errors_over_the_last_part(&prepared.scenario, &out.gauges, &sa, window);
+    let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
+    let (depth_median, depth_max) = median_and_max(&depth);
+    let edge = out.gauges.last().unwrap();
+    let last_quarter_start = 0.75 * out.summary.simulated_s;
+    let edge_depths: Vec<f64> = edge
+        .samples
+        .iter()
+        .filter(|s| s.t >= last_quarter_start)
+        .map(|s| s.depth.unwrap_or(0.0))
+        .collect();
+    let (lowest, highest) = edge_depths
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &d| {
+            (lo.min(d), hi.max(d))
+        });
+    eprintln!(
+        "M2 1D, 3 km, 6.25 m: {} at t = {} s; over the {} outputs of the last quarter Error d median {depth_median:.3e}, max {depth_max:.3e}; the depth 1 m inside the edge {lowest:.4}..{highest:.4} m (stage {stage} m)",
+        out.summary.status,
+        out.summary.simulated_s,
+        over.len()
+    );
+    assert_eq!(out.summary.particles_lost, 0);
+    assert!(
+        over.len() >= 10,
+        "{} outputs in the last quarter",
+        over.len()
+    );
+    let bar = TABLE5[1].depth / 5.0;
+    assert!(depth_max <= bar, "Error d up to {depth_max:e} > {bar:e}");
+    assert!(
+        lowest >= 0.97 * stage && highest <= 1.15 * stage,
+        "the depth next to the edge {lowest}..{highest} m against a {stage} m stage"
+    );
+}

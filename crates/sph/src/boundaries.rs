@@ -1483,7 +1483,7 @@ impl OpenBoundary {
         })
     }
 
-    /// A level edge's slots: per row slot, the water nearest the edge within two spacings
+    /// A level edge's slots: per row slot, the water nearest the edge within two of its own spacings
     /// (None where there is none, or where the stage is below the bed), with what its buffer
     /// needs to continue it at the stage.
     #[allow(clippy::too_many_arguments)]
@@ -1498,8 +1498,13 @@ impl OpenBoundary {
         dim: u8,
     ) -> Vec<Option<EdgeWater>> {
         let along = self.slot_width(dim);
+        // Within two of the water's own spacings (m / (ρ x slot width), at least two nominal
+        // ones): water that speeds up towards the edge spreads out, and M2's stood 2.8 nominal
+        // spacings apart at its control, so a fixed window of two found none there half the
+        // time and the edge became a gate letting water in at 4/9 of the stage.
+        let reach = |i: usize| 2.0 * spacing.max(water.mass[i] / (water.density[i] * along));
         let nearest =
-            self.nearest_per_slot(water.x, water.y, f64::NEG_INFINITY, spacing, |i| keep[i]);
+            self.nearest_per_slot(water.x, water.y, f64::NEG_INFINITY, reach, |i| keep[i]);
         let mut edge: Vec<Option<EdgeWater>> = vec![None; self.row.len()];
         for (slot, near) in nearest.into_iter().enumerate() {
             let Some((i, d)) = near else { continue };
@@ -1585,7 +1590,7 @@ impl OpenBoundary {
         exited: &[Option<u16>],
         spacing: f64,
     ) -> Vec<Option<SlotWater>> {
-        self.nearest_per_slot(x, y, 0.0, spacing, |i| exited[i].is_none())
+        self.nearest_per_slot(x, y, 0.0, |_| 2.0 * spacing, |i| exited[i].is_none())
             .into_iter()
             .map(|n| {
                 n.map(|(i, _)| SlotWater {
@@ -1597,13 +1602,13 @@ impl OpenBoundary {
     }
 
     /// Per row slot, the particle nearest the segment (its index and distance d into the
-    /// domain) among those `include`d with `closest <= d <= 2` spacings, on the segment.
+    /// domain) among those `include`d with `closest <= d <= reach(i)`, on the segment.
     fn nearest_per_slot(
         &self,
         x: &[f64],
         y: &[f64],
         closest: f64,
-        spacing: f64,
+        reach: impl Fn(usize) -> f64,
         include: impl Fn(usize) -> bool,
     ) -> Vec<Option<(usize, f64)>> {
         let mut nearest: Vec<Option<(usize, f64)>> = vec![None; self.slot_f.len()];
@@ -1612,7 +1617,7 @@ impl OpenBoundary {
                 continue;
             }
             let (d, f) = self.project(x[i], y[i]);
-            if !(closest <= d && d <= 2.0 * spacing && Self::alongside(f)) {
+            if !(closest <= d && d <= reach(i) && Self::alongside(f)) {
                 continue;
             }
             let Some(slot) = self.nearest_slot(f) else {
