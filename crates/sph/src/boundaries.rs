@@ -891,8 +891,10 @@ impl Simulation {
                         &self.vx,
                         &self.vy,
                         &self.density,
+                        &self.mass,
                         &self.exited,
                         self.open.spacing,
+                        self.open.dim,
                     )
                 } else {
                     Vec::new()
@@ -1577,8 +1579,9 @@ impl OpenBoundary {
         })
     }
 
-    /// Per row slot, the velocity and density of the particle nearest the segment within two
-    /// spacings of it (None where there is none), among those that did not leave this step.
+    /// Per row slot, the velocity and density of the particle nearest the segment within two of
+    /// its own spacings (at least two nominal ones, as for a level edge), None where there is
+    /// none, among those that did not leave this step.
     #[allow(clippy::too_many_arguments)]
     fn edge_water(
         &self,
@@ -1587,10 +1590,14 @@ impl OpenBoundary {
         vx: &[f64],
         vy: &[f64],
         density: &[f64],
+        mass: &[f64],
         exited: &[Option<u16>],
         spacing: f64,
+        dim: u8,
     ) -> Vec<Option<SlotWater>> {
-        self.nearest_per_slot(x, y, 0.0, |_| 2.0 * spacing, |i| exited[i].is_none())
+        let along = self.slot_width(dim);
+        let reach = |i: usize| 2.0 * spacing.max(mass[i] / (density[i] * along));
+        self.nearest_per_slot(x, y, 0.0, reach, |i| exited[i].is_none())
             .into_iter()
             .map(|n| {
                 n.map(|(i, _)| SlotWater {
