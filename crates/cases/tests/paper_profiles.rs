@@ -91,7 +91,7 @@ fn m1_1d_100m() {
 }
 
 #[test]
-#[ignore = "reached (session 14, over the 51 outputs of the last quarter): Error d median 4.77e-2, max 1.62e-1 (bar 1.16e-2, paper 5.8e-2), Error vx median 2.41e-2, max 5.12e-2 (bar 4.9e-3, paper 2.45e-2); the last output alone gives 3.11e-2 and 1.87e-2 (session 12, before the 1D gauges' lattice correction: median 4.57e-2, last output 2.74e-2). The run never becomes steady: at the 1 m control (Froude 0.8) the particles, 175 m apart there, leave one every 110 s, and the last station's depth rises from 1.35 to 1.70 m (profile 1.61) between two exits and drops at each, as the level buffer's column moves out behind the next particle; inflow and balance pass"]
+#[ignore = "reached (session 14, over the 51 outputs of the last quarter): Error d median 4.77e-2, max 1.62e-1 (bar 1.16e-2, paper 5.8e-2), Error vx median 2.41e-2, max 5.12e-2 (bar 4.9e-3, paper 2.45e-2); the last output alone gives 3.11e-2 and 1.87e-2 (session 12, before the 1D gauges' lattice correction: median 4.57e-2, last output 2.74e-2). The run never becomes steady: at the 1 m control (Froude 0.8) the particles, 175 m apart there, leave one every 110 s, and the last station's depth rises from 1.35 to 1.70 m (profile 1.61) between two exits and drops at each, as the level buffer's column moves out behind the next particle; inflow and balance pass. The same file converges with spacing (session 18, last-quarter median 1.89e-2 at 50 m, 1.31e-2 at 25 m, 1.08e-2 at 12.5 m, 6.2e-3 at 6.25 m): at 100 m the last 100 m fall 0.6 m where the particles are 175-280 m apart"]
 fn m2_1d_100m() {
     check("paper_m2_1d_100m.json", M2_1D, 1);
 }
