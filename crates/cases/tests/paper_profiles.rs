@@ -24,6 +24,39 @@ fn last_quarter(
     (over.len(), median_and_max(&depth), median_and_max(&vx))
 }
 
+/// The semi-analytical profile laid out as `count` boxes of `box_m` along the channel, each at
+/// the profile's depth at its middle and the velocity q / d: `across` is the 2D channel's width
+/// (None in 1D).
+fn profile_boxes(
+    sa: &floodsph_cases::GvfProfile,
+    box_m: f64,
+    count: usize,
+    across: Option<f64>,
+) -> String {
+    let boxes: Vec<String> = (0..count)
+        .map(|k| {
+            let (x0, x1) = (box_m * k as f64, box_m * (k + 1) as f64);
+            let d = sa.depth_at(x0 + 0.5 * box_m);
+            let u = sa.q / d;
+            match across {
+                Some(w) => format!(r#"{{"box":[{x0},0,{x1},{w}],"depth":{d},"velocity":[{u},0]}}"#),
+                None => format!(r#"{{"box":[{x0},{x1}],"depth":{d},"velocity":[{u}]}}"#),
+            }
+        })
+        .collect();
+    boxes.join(",")
+}
+
+/// Run a scenario given as JSON, on all cores.
+fn run_json(json: &str) -> (floodsph_scenario::Prepared, floodsph_sph::RunOutput) {
+    let scenario = floodsph_scenario::parse(json).unwrap();
+    let prepared =
+        floodsph_scenario::prepare(&scenario, floodsph_scenario::FileAccess::Denied).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let out = floodsph_sph::run(&prepared, &pool, &mut floodsph_sph::NoObserver).unwrap();
+    (prepared, out)
+}
+
 fn check(file: &str, case: GvfCase, table5_row: usize) {
     let prepared = load_scenario(&scenarios_dir().join(file)).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
@@ -112,17 +145,6 @@ fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
     let case = floodsph_cases::paper::M1_2D;
     let sa = reference_profile(&case);
     let (width, spacing, q) = (100.0, 25.0, sa.q);
-    let boxes: Vec<String> = (0..10)
-        .map(|k| {
-            let d = sa.depth_at(1000.0 * k as f64 + 500.0);
-            format!(
-                r#"{{"box":[{},0,{},{width}],"depth":{d},"velocity":[{},0]}}"#,
-                1000 * k,
-                1000 * (k + 1),
-                q / d
-            )
-        })
-        .collect();
     let gauges: Vec<String> = (0..200)
         .flat_map(|k| {
             [25.0, 75.0].map(|y| {
@@ -142,15 +164,11 @@ fn m1_2d_level_edge_at_25m_in_a_narrow_channel() {
         "output":{{"interval_s":200}},
         "numerics":{{"particle_spacing_m":{spacing},"smoothing_ratio":2.4,"kernel":"wendland_c2",
                      "stop_when_steady":{{"tolerance":0.001,"window_s":2000}}}}}}"#,
-        boxes.join(","),
+        profile_boxes(&sa, 1000.0, 10, Some(width)),
         q * width,
         gauges.join(",")
     );
-    let scenario = floodsph_scenario::parse(&json).unwrap();
-    let prepared =
-        floodsph_scenario::prepare(&scenario, floodsph_scenario::FileAccess::Denied).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let out = floodsph_sph::run(&prepared, &pool, &mut floodsph_sph::NoObserver).unwrap();
+    let (prepared, out) = run_json(&json);
     let stations = stations_from_gauges(&prepared.scenario, &out.gauges);
     let e = profile_errors(&stations, &sa, (0.0, case.length_m));
     let (outputs, (depth_median, depth_max), (vx_median, vx_max)) =
@@ -192,17 +210,6 @@ fn m2_1d_level_edge_holds_its_stage_where_the_water_spreads_out() {
     };
     let sa = reference_profile(&case);
     let (spacing, q, stage) = (6.25, sa.q, case.downstream_depth_m);
-    let boxes: Vec<String> = (0..12)
-        .map(|k| {
-            let d = sa.depth_at(250.0 * k as f64 + 125.0);
-            format!(
-                r#"{{"box":[{},{}],"depth":{d},"velocity":[{}]}}"#,
-                250 * k,
-                250 * (k + 1),
-                q / d
-            )
-        })
-        .collect();
     let mut gauges: Vec<String> = (0..30)
         .map(|k| {
             let x = 2050.0 + 30.0 * k as f64;
@@ -222,14 +229,10 @@ fn m2_1d_level_edge_holds_its_stage_where_the_water_spreads_out() {
         "output":{{"interval_s":100}},
         "numerics":{{"particle_spacing_m":{spacing}}}}}"#,
         case.manning,
-        boxes.join(","),
+        profile_boxes(&sa, 250.0, 12, None),
         gauges.join(",")
     );
-    let scenario = floodsph_scenario::parse(&json).unwrap();
-    let prepared =
-        floodsph_scenario::prepare(&scenario, floodsph_scenario::FileAccess::Denied).unwrap();
-    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let out = floodsph_sph::run(&prepared, &pool, &mut floodsph_sph::NoObserver).unwrap();
+    let (prepared, out) = run_json(&json);
     let window = (2000.0, 2950.0);
     let over = errors_over_the_last_part(&prepared.scenario, &out.gauges, &sa, window);
     let depth: Vec<f64> = over.iter().map(|e| e.depth).collect();
