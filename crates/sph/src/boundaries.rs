@@ -1403,6 +1403,12 @@ impl OpenBoundary {
     }
 }
 
+/// How far inside an edge a particle still counts as the water next to it: two of its own
+/// spacings across the edge (mass over density and slot width), and at least two nominal ones.
+fn edge_reach(spacing: f64, mass: f64, density: f64, slot_width: f64) -> f64 {
+    2.0 * spacing.max(mass / (density * slot_width))
+}
+
 /// How far the nearest water inside is from an open boundary's segment (infinite if none is
 /// within the rows' reach).
 fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64) -> f64 {
@@ -1485,7 +1491,7 @@ impl OpenBoundary {
         })
     }
 
-    /// A level edge's slots: per row slot, the water nearest the edge within two of its own spacings
+    /// A level edge's slots: per row slot, the water nearest the edge within [`edge_reach`]
     /// (None where there is none, or where the stage is below the bed), with what its buffer
     /// needs to continue it at the stage.
     #[allow(clippy::too_many_arguments)]
@@ -1500,11 +1506,10 @@ impl OpenBoundary {
         dim: u8,
     ) -> Vec<Option<EdgeWater>> {
         let along = self.slot_width(dim);
-        // Within two of the water's own spacings (m / (ρ x slot width), at least two nominal
-        // ones): water that speeds up towards the edge spreads out, and M2's stood 2.8 nominal
-        // spacings apart at its control, so a fixed window of two found none there half the
-        // time and the edge became a gate letting water in at 4/9 of the stage.
-        let reach = |i: usize| 2.0 * spacing.max(water.mass[i] / (water.density[i] * along));
+        // Water that speeds up towards the edge spreads out: M2's stood 2.8 nominal spacings
+        // apart at its control, so a window of two nominal spacings found none there half the
+        // time, and the edge stood a dry bed's buffer (the gate, at 4/9 of the stage).
+        let reach = |i: usize| edge_reach(spacing, water.mass[i], water.density[i], along);
         let nearest =
             self.nearest_per_slot(water.x, water.y, f64::NEG_INFINITY, reach, |i| keep[i]);
         let mut edge: Vec<Option<EdgeWater>> = vec![None; self.row.len()];
@@ -1579,9 +1584,8 @@ impl OpenBoundary {
         })
     }
 
-    /// Per row slot, the velocity and density of the particle nearest the segment within two of
-    /// its own spacings (at least two nominal ones, as for a level edge), None where there is
-    /// none, among those that did not leave this step.
+    /// Per row slot, the velocity and density of the particle nearest the segment within
+    /// [`edge_reach`] (None where there is none), among those that did not leave this step.
     #[allow(clippy::too_many_arguments)]
     fn edge_water(
         &self,
@@ -1596,7 +1600,7 @@ impl OpenBoundary {
         dim: u8,
     ) -> Vec<Option<SlotWater>> {
         let along = self.slot_width(dim);
-        let reach = |i: usize| 2.0 * spacing.max(mass[i] / (density[i] * along));
+        let reach = |i: usize| edge_reach(spacing, mass[i], density[i], along);
         self.nearest_per_slot(x, y, 0.0, reach, |i| exited[i].is_none())
             .into_iter()
             .map(|n| {
