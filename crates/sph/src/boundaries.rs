@@ -886,12 +886,14 @@ impl Simulation {
             .map(|o| {
                 if matches!(o.kind, Kind::Free { .. }) || o.trailing {
                     o.edge_water(
-                        &self.x,
-                        &self.y,
-                        &self.vx,
-                        &self.vy,
-                        &self.density,
-                        &self.mass,
+                        WaterView {
+                            x: &self.x,
+                            y: &self.y,
+                            vx: &self.vx,
+                            vy: &self.vy,
+                            mass: &self.mass,
+                            density: &self.density,
+                        },
                         &self.exited,
                         self.open.spacing,
                         self.open.dim,
@@ -1403,12 +1405,6 @@ impl OpenBoundary {
     }
 }
 
-/// How far inside an edge a particle still counts as the water next to it: two of its own
-/// spacings across the edge (mass over density and slot width), and at least two nominal ones.
-fn edge_reach(spacing: f64, mass: f64, density: f64, slot_width: f64) -> f64 {
-    2.0 * spacing.max(mass / (density * slot_width))
-}
-
 /// How far the nearest water inside is from an open boundary's segment (infinite if none is
 /// within the rows' reach).
 fn water_gap(o: &OpenBoundary, x: &[f64], y: &[f64], keep: &[bool], spacing: f64) -> f64 {
@@ -1491,7 +1487,7 @@ impl OpenBoundary {
         })
     }
 
-    /// A level edge's slots: per row slot, the water nearest the edge within [`edge_reach`]
+    /// A level edge's slots: per row slot, the water nearest the edge (`nearest_per_slot`)
     /// (None where there is none, or where the stage is below the bed), with what its buffer
     /// needs to continue it at the stage.
     #[allow(clippy::too_many_arguments)]
@@ -1506,12 +1502,7 @@ impl OpenBoundary {
         dim: u8,
     ) -> Vec<Option<EdgeWater>> {
         let along = self.slot_width(dim);
-        // Water that speeds up towards the edge spreads out: M2's stood 2.8 nominal spacings
-        // apart at its control, so a window of two nominal spacings found none there half the
-        // time, and the edge stood a dry bed's buffer (the gate, at 4/9 of the stage).
-        let reach = |i: usize| edge_reach(spacing, water.mass[i], water.density[i], along);
-        let nearest =
-            self.nearest_per_slot(water.x, water.y, f64::NEG_INFINITY, reach, |i| keep[i]);
+        let nearest = self.nearest_per_slot(water, f64::NEG_INFINITY, spacing, dim, |i| keep[i]);
         let mut edge: Vec<Option<EdgeWater>> = vec![None; self.row.len()];
         for (slot, near) in nearest.into_iter().enumerate() {
             let Some((i, d)) = near else { continue };
@@ -1584,51 +1575,50 @@ impl OpenBoundary {
         })
     }
 
-    /// Per row slot, the velocity and density of the particle nearest the segment within
-    /// [`edge_reach`] (None where there is none), among those that did not leave this step.
-    #[allow(clippy::too_many_arguments)]
+    /// Per row slot, the velocity and density of the particle nearest the segment
+    /// (`nearest_per_slot`; None where there is none), among those that did not leave this step.
     fn edge_water(
         &self,
-        x: &[f64],
-        y: &[f64],
-        vx: &[f64],
-        vy: &[f64],
-        density: &[f64],
-        mass: &[f64],
+        water: WaterView<'_>,
         exited: &[Option<u16>],
         spacing: f64,
         dim: u8,
     ) -> Vec<Option<SlotWater>> {
-        let along = self.slot_width(dim);
-        let reach = |i: usize| edge_reach(spacing, mass[i], density[i], along);
-        self.nearest_per_slot(x, y, 0.0, reach, |i| exited[i].is_none())
+        self.nearest_per_slot(water, 0.0, spacing, dim, |i| exited[i].is_none())
             .into_iter()
             .map(|n| {
                 n.map(|(i, _)| SlotWater {
-                    velocity: [vx[i], vy[i]],
-                    density: density[i],
+                    velocity: [water.vx[i], water.vy[i]],
+                    density: water.density[i],
                 })
             })
             .collect()
     }
 
     /// Per row slot, the particle nearest the segment (its index and distance d into the
-    /// domain) among those `include`d with `closest <= d <= reach(i)`, on the segment.
+    /// domain) among those `include`d with `closest <= d`, on the segment, and within two of
+    /// its own spacings across the edge (mass over density and slot width), at least two
+    /// nominal ones. (Water that speeds up towards an edge spreads out: M2's stood 2.8 nominal
+    /// spacings apart at its control, and a window of two nominal spacings found none there
+    /// half the time, so the level edge stood a dry bed's buffer, the gate at 4/9 of the
+    /// stage.)
     fn nearest_per_slot(
         &self,
-        x: &[f64],
-        y: &[f64],
+        water: WaterView<'_>,
         closest: f64,
-        reach: impl Fn(usize) -> f64,
+        spacing: f64,
+        dim: u8,
         include: impl Fn(usize) -> bool,
     ) -> Vec<Option<(usize, f64)>> {
+        let along = self.slot_width(dim);
         let mut nearest: Vec<Option<(usize, f64)>> = vec![None; self.slot_f.len()];
-        for i in 0..x.len() {
+        for i in 0..water.x.len() {
             if !include(i) {
                 continue;
             }
-            let (d, f) = self.project(x[i], y[i]);
-            if !(closest <= d && d <= reach(i) && Self::alongside(f)) {
+            let (d, f) = self.project(water.x[i], water.y[i]);
+            let own_spacing = || water.mass[i] / (water.density[i] * along);
+            if !(closest <= d && d <= 2.0 * spacing.max(own_spacing()) && Self::alongside(f)) {
                 continue;
             }
             let Some(slot) = self.nearest_slot(f) else {
