@@ -864,6 +864,19 @@ fn side_walls(
 }
 
 impl Simulation {
+    /// The particles as the boundaries read them. (Where `self.open` is borrowed mutably beside
+    /// it, as in `from_scenario`, the view is built from the fields instead.)
+    pub(crate) fn water_view(&self) -> WaterView<'_> {
+        WaterView {
+            x: &self.x,
+            y: &self.y,
+            vx: &self.vx,
+            vy: &self.vy,
+            mass: &self.mass,
+            density: &self.density,
+        }
+    }
+
     /// The open boundaries' work between the drift and the force evaluation of a step from
     /// `t0` to `t1`: particles that left are removed and booked, outflows drain, inflows and
     /// level boundaries emit what they owe.
@@ -886,14 +899,7 @@ impl Simulation {
             .map(|o| {
                 if matches!(o.kind, Kind::Free { .. }) || o.trailing {
                     o.edge_water(
-                        WaterView {
-                            x: &self.x,
-                            y: &self.y,
-                            vx: &self.vx,
-                            vy: &self.vy,
-                            mass: &self.mass,
-                            density: &self.density,
-                        },
+                        self.water_view(),
                         &self.exited,
                         self.open.spacing,
                         self.open.dim,
@@ -1144,14 +1150,7 @@ impl Simulation {
                     let gate_depth = (stage - o.bed_z).max(0.0);
                     let mut edge = o.level_edge_water(
                         stage,
-                        WaterView {
-                            x: &self.x,
-                            y: &self.y,
-                            vx: &self.vx,
-                            vy: &self.vy,
-                            mass: &self.mass,
-                            density: &self.density,
-                        },
+                        self.water_view(),
                         &keep,
                         &self.bed,
                         dpd,
