@@ -31,6 +31,10 @@ use floodsph_scenario::{series_at, series_integral, Boundary, Prepared, Series, 
 /// At most this many rows are emitted at one boundary in one step (the step is limited so that
 /// one suffices; this only guards a hydrograph that jumps).
 const MAX_ROWS_PER_STEP: usize = 8;
+/// How much heavier than the water nearest a level edge its buffer's next point may be where
+/// the water moves in (see `level_edge_water`): small enough that the depth summed across the
+/// step in mass stays close (a factor 4 read 10-15 % off, BENCHMARKS.md session 17).
+const BUFFER_MASS_GROWTH: f64 = 1.25;
 
 #[derive(Debug, Clone)]
 enum Kind {
@@ -223,7 +227,8 @@ impl OpenBoundaries {
         for (k, o) in self.list.iter_mut().enumerate() {
             if let Kind::Level { level } = &o.kind {
                 let stage = series_at(level, t);
-                let edge = o.level_edge_water(stage, water, &keep, bed, dpd, spacing, dim);
+                let edge =
+                    o.level_edge_water(stage, water, &keep, bed, dpd, spacing, dim, lattice_sum);
                 o.choose_buffer(k, &edge, dim, &mut self.trail);
                 if o.trailing {
                     let start = TrailStart {
@@ -1156,6 +1161,7 @@ impl Simulation {
                         dpd,
                         spacing,
                         dim,
+                        self.open.lattice_sum,
                     );
                     let o = &mut self.open.list[k];
                     o.choose_buffer(k, &edge, dim, &mut self.open.trail);
@@ -1499,6 +1505,7 @@ impl OpenBoundary {
         dpd: f64,
         spacing: f64,
         dim: u8,
+        lattice_sum: f64,
     ) -> Vec<Option<EdgeWater>> {
         let along = self.slot_width(dim);
         let nearest = self.nearest_per_slot(water, f64::NEG_INFINITY, spacing, dim, |i| keep[i]);
@@ -1515,15 +1522,28 @@ impl OpenBoundary {
                 continue;
             }
             let (m, rho) = (water.mass[i], water.density[i]);
+            let (vx, vy) = (water.vx[i], water.vy[i]);
+            // Where the water moves in, the buffer's points become water: their mass grows
+            // toward that of a particle at the stage's depth and the nominal spacing, by at
+            // most `BUFFER_MASS_GROWTH` a point, so water that starts thin (a shoreline at the
+            // edge) does not enter as ever more, ever lighter particles. Where it leaves, the
+            // buffer only continues it, with its own mass.
+            let moving_in = vx * self.inward[0] + vy * self.inward[1] > 0.0;
+            let buffer_mass = if moving_in {
+                let nominal = dpd * gate_depth * along * spacing / lattice_sum;
+                m.max(nominal.min(BUFFER_MASS_GROWTH * m))
+            } else {
+                m
+            };
             // On the slot's line across the edge: the buffer's points keep the slots' spacing
             // along it whichever particle is nearest.
             edge[slot] = Some(EdgeWater {
                 x: p[0] + d * self.inward[0],
                 y: p[1] + d * self.inward[1],
                 d,
-                mass: m,
-                vx: water.vx[i],
-                vy: water.vy[i],
+                mass: buffer_mass,
+                vx,
+                vy,
                 spacing: m / (rho * along),
                 gate_depth,
                 density_per_depth: dpd,

@@ -257,7 +257,8 @@ fn level_boundary_fills_and_drains_a_basin() {
 /// takes it out). The level next to the edge follows the stage within 5 cm at every 5 s; once
 /// the stage has held, the far end's average is the stage within 1 cm; the volume balance
 /// closes to round-off with both directions booked, and no particle is lost. Reached (session
-/// 16): 1.3 cm, -0.8 cm and +0.2 cm.
+/// 19): 1.9 cm, -0.7 cm and +0.1 cm (session 16, before the buffer's mass grew where the water
+/// moves in: 1.3 cm, -0.8 cm and +0.2 cm).
 #[test]
 fn level_edge_fills_and_drains_a_basin_in_2d() {
     basin_in_2d(r#""particle_spacing_m":1,"kernel":"wendland_c2","smoothing_ratio":2.4"#);
@@ -265,7 +266,7 @@ fn level_edge_fills_and_drains_a_basin_in_2d() {
 
 /// The same with the cubic spline at its default ratio, where the edge keeps its columns.
 #[test]
-#[ignore = "reached (session 16, the same as before the trail): the level next to the edge within 8.6 cm of the stage (bar 5 cm), the far end +2.0 cm and +1.6 cm once held (bar 1 cm), and 1,496 m3 in and 1,380 m3 out for a net 500 m3 in and 400 out: the columns behind water that is not in lanes let it churn; the Wendland kernel and the trail meet the bars (level_edge_fills_and_drains_a_basin_in_2d)"]
+#[ignore = "reached (session 19, since the buffer's mass grows where the water moves in): the level next to the edge within 6.0 cm of the stage (bar 5 cm), the far end -0.35 cm and +0.78 cm once held (bar 1 cm), and 871 m3 in and 746 m3 out; before (session 16) 8.6 cm, +2.0 and +1.6 cm, 1,496 m3 in and 1,380 out for a net 500 in and 400 out: the columns behind water that is not in lanes let it churn; the Wendland kernel and the trail meet the bars (level_edge_fills_and_drains_a_basin_in_2d)"]
 fn level_edge_fills_and_drains_a_basin_in_2d_with_the_cubic_spline() {
     basin_in_2d(r#""particle_spacing_m":1"#);
 }
@@ -341,6 +342,47 @@ fn basin_in_2d(numerics: &str) {
         "in {} out {}",
         level.inflow_m3,
         level.outflow_m3
+    );
+    assert!(s.volume.error_pct.abs() < 1e-8, "{}", s.volume.error_pct);
+    assert_eq!(s.particles_lost, 0);
+}
+
+/// A level edge floods a basin whose bed rises across it (a bank: z = 0.05 y over 20 m), from a
+/// lake 0.3 m deep at its deepest, as its stage rises to 0.8 m over 300 s. Where the shoreline
+/// meets the edge the water next to it is thin and its particles light; the water that enters
+/// there must not stay as light, or the basin fills with ever more particles (the wetted area,
+/// 1,600 m² at the end, holds about 1,600 at the 1 m spacing). Bound: at most 1.5 times that;
+/// before the buffer's mass grew toward the stage's (BUFFER_MASS_GROWTH) 9,919. The level next
+/// to the edge in the channel follows the stage within 5 cm; the balance closes, nothing is lost.
+#[test]
+fn level_edge_floods_a_bank_without_multiplying_its_particles() {
+    let json = r#"{"version":1,"dimensions":2,"duration_s":300,
+        "terrain":{"plane":{"extent":[0,0,100,20],"z0":0.0,"slope_x":0,"slope_y":0.05}},
+        "manning":0.02,
+        "initial_water":[{"box":[0,0,100,20],"level":0.3}],
+        "boundaries":[{"type":"level","segment":[[0,0],[0,20]],"level":[[0,0.3],[300,0.8]]}],
+        "gauges":[{"name":"near","x":5,"y":2}],
+        "output":{"interval_s":10},
+        "numerics":{"particle_spacing_m":1,"kernel":"wendland_c2","smoothing_ratio":2.4}}"#;
+    let out = run(json, 2);
+    let s = &out.summary;
+    let worst_near = out.gauges[0]
+        .samples
+        .iter()
+        .map(|g| (g.level.expect("wet") - (0.3 + 0.5 * g.t / 300.0)).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "bank: {} particles at most, {} steps; level next to the edge within {worst_near:.4} m of the stage; in {:.1} m3",
+        s.particles_max, s.steps, s.volume.boundaries[0].inflow_m3
+    );
+    assert!(
+        s.particles_max <= 2400,
+        "{} particles for 1,600 m2 at 1 m",
+        s.particles_max
+    );
+    assert!(
+        worst_near < 0.05,
+        "level next to the edge off by {worst_near} m"
     );
     assert!(s.volume.error_pct.abs() < 1e-8, "{}", s.volume.error_pct);
     assert_eq!(s.particles_lost, 0);
