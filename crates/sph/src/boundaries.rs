@@ -21,7 +21,8 @@
 //!   the water nearest the edge is continued beyond it by a buffer standing at the stage (its
 //!   mass, its velocity, the spacing of that mass at the stage's depth). Water that crosses
 //!   the segment outward leaves; where the water inside moves in by a spacing, the buffer's
-//!   first point has crossed the segment and becomes water. Onto a dry bed the buffer is the
+//!   first point has crossed the segment and becomes water; there the buffer's mass grows
+//!   toward a particle's at the stage's depth, so thin water does not enter ever lighter. Onto a dry bed the buffer is the
 //!   dam-break state at a gate (d = 4/9 d_B, u = 2/3 √(g d_B)), emitted as for an inflow.
 
 use crate::sim::{Seed, Simulation, GRAVITY, SEARCH_MARGIN, WATER_DENSITY};
@@ -640,7 +641,7 @@ impl OpenBoundaries {
         let mut points = Vec::new();
         for (k, o) in self.list.iter().enumerate() {
             // A level edge's buffer: the water nearest the edge continued beyond it, at the
-            // stage, with its mass and velocity.
+            // stage, with its velocity and its mass (grown where the water moves in).
             for e in o.edge_water.iter().flatten() {
                 if e.gate_depth <= 0.0 {
                     continue;
@@ -1196,8 +1197,7 @@ impl Simulation {
                                 continue;
                             };
                             let first = e.d - c.back;
-                            let moving_in = e.vx * o.inward[0] + e.vy * o.inward[1] > 0.0;
-                            if first >= 0.0 && moving_in {
+                            if first >= 0.0 && o.moves_in(e.vx, e.vy) {
                                 seed.x.push(c.x);
                                 seed.y.push(c.y);
                                 seed.vx.push(e.vx);
@@ -1528,8 +1528,7 @@ impl OpenBoundary {
             // most `BUFFER_MASS_GROWTH` a point, so water that starts thin (a shoreline at the
             // edge) does not enter as ever more, ever lighter particles. Where it leaves, the
             // buffer only continues it, with its own mass.
-            let moving_in = vx * self.inward[0] + vy * self.inward[1] > 0.0;
-            let buffer_mass = if moving_in {
+            let buffer_mass = if self.moves_in(vx, vy) {
                 let nominal = dpd * gate_depth * along * spacing / lattice_sum;
                 m.max(nominal.min(BUFFER_MASS_GROWTH * m))
             } else {
@@ -1583,6 +1582,13 @@ impl OpenBoundary {
         } else {
             self.width / self.row.len().max(1) as f64
         }
+    }
+
+    /// Whether a velocity points into the domain across the segment: where the water next to a
+    /// level edge does, its buffer's points become water (and their mass grows toward the
+    /// stage's, `level_edge_water`).
+    fn moves_in(&self, vx: f64, vy: f64) -> bool {
+        vx * self.inward[0] + vy * self.inward[1] > 0.0
     }
 
     /// The row slot nearest a foot `f` along the segment (a fraction from `project`).
