@@ -696,6 +696,80 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
     assert_energy(&w, "lake in a bowl");
 }
 
+/// A seiche on a bank: a closed 100 x 20 m basin whose bed rises across it (z = 0.05 y), a lake
+/// at 0.8 m (a shoreline all along y = 16) stirred by a 3 cm hump over 45–55 m, Manning 0.02,
+/// the default numerics at 1 m spacing, 900 s. Friction damps the seiche (its decay time is
+/// about 1,000 s), so in the deep half (y = 2 and 10, near both ends and in the middle) the
+/// swing about the level at rest over 600–900 s may not exceed that over 0–300 s. The same
+/// lake 1.2 m deep (no shoreline: 0.2 m at the shallow wall) meets it. With a level edge in
+/// place of the wall at x = 0 the swing is the same (BENCHMARKS.md, session 20): what made
+/// session 19's bank basin swing once its stage held is this, not the edge.
+#[test]
+#[ignore = "reached (session 20): the swing grows from 1.0-1.9 cm over 0-300 s to 0.6-13.3 cm over \
+            600-900 s, a shoreline particle at 0.6 m/s; the 1.2 m lake meets it (1.2-1.3 cm to 0.6-0.9 cm). \
+            With the Wendland C2 kernel at 2.4 both grow (0.8 m: 10 cm by 200-300 s; 1.2 m: 5-7 cm by \
+            500-600 s), a 2.2 m lake decays. The wet/dry-edge imbalance of lake_at_rest_in_a_bowl_with_wet_dry_edges"]
+fn seiche_on_a_bank_with_a_shoreline_does_not_grow() {
+    let json = r#"{ "version": 1, "dimensions": 2, "duration_s": 900,
+        "terrain": { "plane": { "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": 0.05 } },
+        "manning": 0.02,
+        "initial_water": [ { "box": [0, 0, 100, 20], "level": 0.8 },
+                           { "box": [45, 0, 55, 20], "level": 0.83 } ],
+        "numerics": { "particle_spacing_m": 1 } }"#;
+    let mut w = Watched::new(json, 2);
+    let at_rest = w.sim.volume_m3();
+    let gauges = [
+        (5.0, 2.0),
+        (50.0, 2.0),
+        (95.0, 2.0),
+        (5.0, 10.0),
+        (95.0, 10.0),
+    ];
+    // The level at rest: the volume spread over the wetted plan area, by bisection.
+    let volume_at = |level: f64| {
+        // z = 0.05 y: wet for y < 20 level, depth level - 0.05 y; 100 m long.
+        let wet = (20.0 * level).min(20.0);
+        100.0 * (level * wet - 0.025 * wet * wet)
+    };
+    let (mut lo, mut hi) = (0.0, 2.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if volume_at(mid) < at_rest {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let level_at_rest = 0.5 * (lo + hi);
+    let (mut early, mut late) = ([0.0f64; 5], [0.0f64; 5]);
+    for k in 1..=180 {
+        let t = 5.0 * k as f64;
+        w.advance_to(t);
+        for (g, &(x, y)) in gauges.iter().enumerate() {
+            let (depth, _, _) = w.sim.probe(x, y).expect("the deep half stays wet");
+            let swing = (depth + 0.05 * y - level_at_rest).abs();
+            if t <= 300.0 {
+                early[g] = early[g].max(swing);
+            } else if t >= 600.0 {
+                late[g] = late[g].max(swing);
+            }
+        }
+    }
+    println!(
+        "seiche on a bank: level at rest {level_at_rest:.4} m; swing over 0-300 s {early:.3?} m, over 600-900 s {late:.3?} m; {}",
+        w.summary()
+    );
+    for g in 0..gauges.len() {
+        assert!(
+            late[g] <= early[g],
+            "gauge at {:?}: the swing grew from {} to {} m",
+            gauges[g],
+            early[g],
+            late[g]
+        );
+    }
+}
+
 /// Thacker's planar oscillation in a 1D parabolic canal b = h0 x²/a²: u(t) = B sin ωt
 /// everywhere, ω = √(2 g h0)/a, the surface the plane η = h0 − (B ω/g) cos(ωt) x −
 /// (B²/4g)(1 + cos 2ωt), its shorelines moving by ±B/ω (derived: a uniform u and a planar
