@@ -725,22 +725,10 @@ fn seiche_on_a_bank_with_a_shoreline_does_not_grow() {
         (5.0, 10.0),
         (95.0, 10.0),
     ];
-    // The level at rest: the volume spread over the wetted plan area, by bisection.
-    let volume_at = |level: f64| {
-        // z = 0.05 y: wet for y < 20 level, depth level - 0.05 y; 100 m long.
-        let wet = (20.0 * level).min(20.0);
-        100.0 * (level * wet - 0.025 * wet * wet)
-    };
-    let (mut lo, mut hi) = (0.0, 2.0);
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if volume_at(mid) < at_rest {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let level_at_rest = 0.5 * (lo + hi);
+    // The level at rest: on z = 0.05 y a level L < 1 m wets y < 20 L, and the basin (100 m
+    // long) holds 100 (L 20 L - 0.025 (20 L)²) = 1,000 L² m³.
+    let level_at_rest = (at_rest / 1000.0).sqrt();
+    assert!(level_at_rest < 1.0, "the shoreline lies inside the basin");
     let (mut early, mut late) = ([0.0f64; 5], [0.0f64; 5]);
     for k in 1..=180 {
         let t = 5.0 * k as f64;
