@@ -22,8 +22,9 @@
 //!   mass, its velocity, the spacing of that mass at the stage's depth). Water that crosses
 //!   the segment outward leaves; where the water inside moves in by a spacing, the buffer's
 //!   first point has crossed the segment and becomes water; there the buffer's mass grows
-//!   toward a particle's at the stage's depth, so thin water does not enter ever lighter. Onto a dry bed the buffer is the
-//!   dam-break state at a gate (d = 4/9 d_B, u = 2/3 √(g d_B)), emitted as for an inflow.
+//!   toward a particle's at the stage's depth, so thin water does not enter ever lighter.
+//!   Onto a dry bed the buffer is the dam-break state at a gate (d = 4/9 d_B,
+//!   u = 2/3 √(g d_B)), emitted as for an inflow.
 
 use crate::sim::{Seed, Simulation, GRAVITY, SEARCH_MARGIN, WATER_DENSITY};
 use crate::walls::{Domain, EdgeRule, OpenEdge};
@@ -1460,19 +1461,21 @@ impl OpenBoundary {
             let bed_z = inner.z + inner.dz_dx * (x - ix) + inner.dz_dy * (y - iy);
             (x, y, bed_z, stage - bed_z)
         };
+        // The spacing across the edge of `e`'s mass standing at `depth`.
+        let spacing_at =
+            move |depth: f64| lattice_sum * e.mass / (e.density_per_depth * depth * along);
         // The far side of the previous point (first: of `e` itself).
         let mut side = 0.5 * e.spacing;
         std::iter::from_fn(move || {
             // Centre and depth found together (two passes: the bed is linear there).
             // First guess: the spacing at the stage's depth at the slot.
-            let mut point_spacing =
-                lattice_sum * e.mass / (e.density_per_depth * e.gate_depth * along);
+            let mut point_spacing = spacing_at(e.gate_depth);
             let mut point = at(side + 0.5 * point_spacing);
             for _ in 0..2 {
                 if point.3 <= 0.0 {
                     return None;
                 }
-                point_spacing = lattice_sum * e.mass / (e.density_per_depth * point.3 * along);
+                point_spacing = spacing_at(point.3);
                 point = at(side + 0.5 * point_spacing);
             }
             if point.3 <= 0.0 {
@@ -1524,7 +1527,8 @@ impl OpenBoundary {
             let (m, rho) = (water.mass[i], water.density[i]);
             let (vx, vy) = (water.vx[i], water.vy[i]);
             // Where the water moves in, the buffer's points become water: their mass grows
-            // toward that of a particle at the stage's depth and the nominal spacing, by at
+            // toward that of a particle at the stage's depth and the nominal spacing (the mass
+            // `buffer_column` spaces at exactly the nominal spacing at the slot), by at
             // most `BUFFER_MASS_GROWTH` a point, so water that starts thin (a shoreline at the
             // edge) does not enter as ever more, ever lighter particles. Where it leaves, the
             // buffer only continues it, with its own mass.
