@@ -102,13 +102,23 @@ pub struct Simulation {
     pub(crate) mass: Vec<f64>,
     pub(crate) density: Vec<f64>,
     pub(crate) smoothing_length: Vec<f64>,
-    /// h^D ρ of each fluid particle, constant in time: h = (constant / ρ)^(1/D), so h follows
-    /// the density from its initial value h0 = smoothing_ratio x spacing.
+    /// h^D ρ̃ of each fluid particle, constant in time: h = (constant / ρ̃)^(1/D), so h follows
+    /// the smoothing density ρ̃_i = Σ_j min(m_i, m_j) W_ij from its initial value h0 =
+    /// smoothing_ratio x spacing. ρ̃ is the density where no neighbour is heavier, and m_i times
+    /// the number density among heavier ones: a light particle among heavy ones keeps the
+    /// spacing's h (from its own mass density its h shrank until it lost touch and the light
+    /// particles paired up), and a heavy one among light ones keeps its own mass's.
     smoothing_constant: Vec<f64>,
     /// Lower bound on each fluid particle's h for the next density pass, set by its much
     /// heavier neighbours at the end of the last step (0: none; see `update_smoothing_floor`).
     smoothing_floor: Vec<f64>,
+    /// The pressure weight g / (2 ρ* Ω̃) of each point on its own kernel's gradient, and the
+    /// grad-h term g ψ̃ / 2ρ* (ψ̃ = 1 − 1/Ω̃) that the weight takes back where a neighbour is
+    /// heavier: see `ForceInputs::at_with`. Ω̃ = α̃ / (α̃ − α + D ρ) with α = −Σ m r ∂W/∂r and α̃
+    /// the same with the masses min(m_i, m_j): the Ω = α / (D ρ) of the mass density where no
+    /// neighbour is heavier.
     pub(crate) pressure: Vec<f64>,
+    grad_h_cross: Vec<f64>,
     /// What the gradient and force passes read of each point (fluid and ghost), packed, after
     /// the density (see [`PairPoint`]).
     pair_points: Vec<PairPoint>,
@@ -242,6 +252,7 @@ impl Simulation {
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
+            grad_h_cross: vec![0.0; n],
             pair_points: Vec::new(),
             velocity_gradient: vec![[0.0; 4]; n],
             friction_radius_power: Vec::new(),
@@ -306,26 +317,26 @@ impl Simulation {
             sim.open
                 .seed_level_buffers(0.0, water, &sim.bed, sim.params.density_per_depth, reach);
         }
-        // ρ0 is the kernel sum at h0 on the initial lattice.
+        // ρ0 and ρ̃0 are the kernel sums at h0 on the initial lattice.
         sim.prepare_neighbours(0.0);
-        let rho0: Vec<f64> = (0..n)
+        let sums: Vec<(f64, f64)> = (0..n)
             .into_par_iter()
             .map(|i| {
+                let mi = sim.mass[i];
                 sim.lists
                     .of(i)
                     .iter()
-                    .map(|&j| {
+                    .fold((0.0, 0.0), |(rho, smoothing), &j| {
                         let j = j as usize;
-                        sim.mass[j]
-                            * sim
-                                .kernel
-                                .w(norm(sim.x[i] - sim.x[j], sim.y[i] - sim.y[j]), h0)
+                        let w = sim
+                            .kernel
+                            .w(norm(sim.x[i] - sim.x[j], sim.y[i] - sim.y[j]), h0);
+                        (rho + sim.mass[j] * w, smoothing + sim.mass[j].min(mi) * w)
                     })
-                    .sum()
             })
             .collect();
-        for (i, rho) in rho0.into_iter().enumerate() {
-            sim.smoothing_constant[i] = h0.powi(dim as i32) * rho;
+        for (i, (rho, smoothing)) in sums.into_iter().enumerate() {
+            sim.smoothing_constant[i] = h0.powi(dim as i32) * smoothing;
             sim.density[i] = rho;
         }
         sim.evaluate(0.0);
@@ -655,12 +666,15 @@ impl Simulation {
             .enumerate()
             .for_each(|(i, (rho, radius))| {
                 let predicted = (*rho + dt * drho_dt[i]).clamp(0.5 * *rho, 2.0 * *rho);
-                let h = smoothing_length_of(p, constant[i], predicted)
+                // ρ̃ = constant / h^D compresses as ρ does.
+                let smoothing = constant[i] / current_h[i].powi(p.dim as i32) * (predicted / *rho);
+                let h = smoothing_length_of(p, constant[i], smoothing)
                     .max(current_h[i])
                     .max(floor[i]);
                 *radius = 2.0 * (SEARCH_MARGIN * h).min(h_max);
-                // Warm start for Newton–Raphson.
-                *rho = predicted;
+                // Warm start for Newton–Raphson, which solves for ρ̃ (the density pass then
+                // writes ρ over it).
+                *rho = smoothing;
             });
         self.truncate_ghosts();
         let cell_size = typical(&self.search_radius[..n], &mut self.scratch_f64);
@@ -724,6 +738,7 @@ impl Simulation {
             &mut self.density,
             &mut self.smoothing_length,
             &mut self.pressure,
+            &mut self.grad_h_cross,
             &mut self.search_radius,
             &mut self.bed_z,
         ] {
@@ -796,6 +811,7 @@ impl Simulation {
             self.scratch_u32 = scratch_id;
         }
         self.pressure.resize(n, 0.0);
+        self.grad_h_cross.resize(n, 0.0);
         self.velocity_gradient.resize(n, [0.0; 4]);
         let bed = &self.bed;
         let (x, y) = (&self.x, &self.y);
@@ -833,6 +849,7 @@ impl Simulation {
         retain(&mut self.smoothing_constant, keep);
         retain(&mut self.smoothing_floor, keep);
         retain(&mut self.pressure, keep);
+        retain(&mut self.grad_h_cross, keep);
         retain(&mut self.velocity_gradient, keep);
         retain(&mut self.search_radius, keep);
         retain(&mut self.bed_z, keep);
@@ -867,6 +884,7 @@ impl Simulation {
             self.smoothing_constant.push(constant);
             self.smoothing_floor.push(0.0);
             self.pressure.push(0.0);
+            self.grad_h_cross.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius.push(0.0);
             let b = self.bed.sample(e.x[k], e.y[k]);
@@ -1013,6 +1031,9 @@ impl Simulation {
         self.density.push(p.density);
         self.smoothing_length.push(p.smoothing_length);
         self.pressure.push(p.pressure);
+        // A ghost's is its source's (copied after the density pass); a buffer's or an
+        // outfall's weight is its pressure term alone.
+        self.grad_h_cross.push(0.0);
         self.velocity_gradient.push([0.0; 4]);
         self.search_radius.push(search_radius);
         self.bed_z.push(p.bed_z);
@@ -1064,107 +1085,121 @@ impl Simulation {
         let narrow_limit_reached = (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
-            &mut self.pressure[..n],
+            (&mut self.pressure[..n], &mut self.grad_h_cross[..n]),
             &mut self.force_bed[..n],
         )
             .into_par_iter()
             .enumerate()
-            .map(|(i, (rho_out, h_out, pressure_out, force_bed_out))| {
-                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
-                let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
-                // The search radius covers the floor (`prepare_neighbours`).
-                let h_floor = floor[i].min(h_limit);
-                let reach = 2.0 * h_limit;
-                let (xi, yi, bi) = (x[i], y[i], bed_z[i]);
-                let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
-                PAIRS.with_borrow_mut(|buffer| {
-                    // Every candidate is written and the write position advances only for
-                    // those within reach (nearly all): no `push` and its capacity test.
-                    let list = lists.of(i);
-                    if buffer.len() < list.len() {
-                        buffer.resize(list.len(), (0.0, 0.0, 0.0));
-                    }
-                    let slots = &mut buffer[..list.len()];
-                    let mut kept = 0;
-                    for &j in list {
-                        let j = j as usize;
-                        let (rx, ry) = (x[j] - xi, y[j] - yi);
-                        let r = norm(rx, ry);
-                        // The bed's departure from what the two slopes predict (zero for any
-                        // quadratic bed; see `complete_force_bed`).
-                        let departure = if smooth_bed {
-                            let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
-                            bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
-                        } else {
-                            0.0
-                        };
-                        slots[kept] = (r, mass[j], departure);
-                        kept += (r < reach) as usize;
-                    }
-                    let pairs = &slots[..kept];
-                    let mut rho = *rho_out;
-                    let mut h;
-                    let (mut sum, mut alpha, mut departure);
-                    let mut iterations = 0;
-                    loop {
-                        h = smoothing_length_of(p, constant[i], rho)
-                            .min(h_limit)
-                            .max(h_floor);
-                        let at = kernel.at(h);
-                        (sum, alpha, departure) = (0.0, 0.0, 0.0);
-                        // Beyond the support W and ∂W/∂r are zero: no test per pair.
-                        for &(r, m, delta) in pairs {
-                            let (w, dw) = at.w_and_dw(r);
-                            sum += m * w;
-                            alpha -= m * r * dw;
-                            departure += m * w * delta;
+            .map(
+                |(i, (rho_out, h_out, (pressure_out, cross_out), force_bed_out))| {
+                    let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                    let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
+                    // The search radius covers the floor (`prepare_neighbours`).
+                    let h_floor = floor[i].min(h_limit);
+                    let reach = 2.0 * h_limit;
+                    let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
+                    let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
+                    PAIRS.with_borrow_mut(|buffer| {
+                        // Every candidate is written and the write position advances only for
+                        // those within reach (nearly all): no `push` and its capacity test.
+                        let list = lists.of(i);
+                        if buffer.len() < list.len() {
+                            buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
                         }
-                        iterations += 1;
-                        let residual = rho - sum;
-                        if residual.abs() <= DENSITY_TOLERANCE * rho
-                            || h >= h_limit
-                            || h <= h_floor
-                            || iterations == DENSITY_MAX_ITERATIONS
-                        {
-                            break;
+                        let slots = &mut buffer[..list.len()];
+                        let mut kept = 0;
+                        for &j in list {
+                            let j = j as usize;
+                            let (rx, ry) = (x[j] - xi, y[j] - yi);
+                            let r = norm(rx, ry);
+                            // The bed's departure from what the two slopes predict (zero for any
+                            // quadratic bed; see `complete_force_bed`).
+                            let departure = if smooth_bed {
+                                let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
+                                bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
+                            } else {
+                                0.0
+                            };
+                            slots[kept] = (r, mass[j], mass[j].min(mi), departure);
+                            kept += (r < reach) as usize;
                         }
-                        let denominator = dim * residual + alpha;
-                        let next = if denominator > 0.0 {
-                            rho * (1.0 - dim * residual / denominator)
+                        let pairs = &slots[..kept];
+                        // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
+                        // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
+                        let mut smoothing = *rho_out;
+                        let mut h;
+                        let (mut smoothing_sum, mut smoothing_alpha);
+                        let (mut sum, mut alpha, mut departure);
+                        let mut iterations = 0;
+                        loop {
+                            h = smoothing_length_of(p, constant[i], smoothing)
+                                .min(h_limit)
+                                .max(h_floor);
+                            let at = kernel.at(h);
+                            (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
+                            (sum, alpha, departure) = (0.0, 0.0, 0.0);
+                            // Beyond the support W and ∂W/∂r are zero: no test per pair.
+                            for &(r, m, m_min, delta) in pairs {
+                                let (w, dw) = at.w_and_dw(r);
+                                smoothing_sum += m_min * w;
+                                smoothing_alpha -= m_min * r * dw;
+                                sum += m * w;
+                                alpha -= m * r * dw;
+                                departure += m * w * delta;
+                            }
+                            iterations += 1;
+                            let residual = smoothing - smoothing_sum;
+                            if residual.abs() <= DENSITY_TOLERANCE * smoothing
+                                || h >= h_limit
+                                || h <= h_floor
+                                || iterations == DENSITY_MAX_ITERATIONS
+                            {
+                                break;
+                            }
+                            let denominator = dim * residual + smoothing_alpha;
+                            let next = if denominator > 0.0 {
+                                smoothing * (1.0 - dim * residual / denominator)
+                            } else {
+                                smoothing_sum
+                            };
+                            smoothing = next.clamp(0.5 * smoothing, 2.0 * smoothing);
+                        }
+                        // 1 / Ω̃ = 1 − ψ̃, ψ̃ = (∂ρ/∂h) / (∂ρ̃/∂h + D ρ̃ / h) = (α − D ρ) / α̃ (the
+                        // grad-h term of ρ with h set by ρ̃), clamped as Ω is; 1 where h is pinned
+                        // at a limit (it then does not follow the particle's neighbours).
+                        let inv_omega = if h >= h_limit || h <= h_floor || smoothing_alpha <= 0.0 {
+                            1.0
                         } else {
-                            sum
+                            ((smoothing_alpha - alpha + dim * sum) / smoothing_alpha)
+                                .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
                         };
-                        rho = next.clamp(0.5 * rho, 2.0 * rho);
-                    }
-                    // Ω = α / (D ρ): the grad-h factor; 1 where h is pinned at a limit (it
-                    // then does not follow the particle's density).
-                    let omega = if h >= h_limit || h <= h_floor {
-                        1.0
-                    } else {
-                        (alpha / (dim * sum)).clamp(OMEGA_RANGE.0, OMEGA_RANGE.1)
-                    };
-                    *rho_out = sum;
-                    *h_out = h;
-                    *pressure_out = g / (2.0 * density_per_depth * omega);
-                    let shift = departure / sum;
-                    // A plane's departures are rounding: keep its bed exactly, so that a planar
-                    // bed's run does not depend on the order of this sum.
-                    *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
-                        bi + shift
-                    } else {
-                        bi
-                    };
-                    // Stopped at a narrow list's limit that the wide lists would have let it
-                    // pass: the step must be redone with those.
-                    h >= h_limit && h_limit < wide_limit
-                })
-            })
+                        *rho_out = sum;
+                        *h_out = h;
+                        let half_g = g / (2.0 * density_per_depth);
+                        *pressure_out = half_g * inv_omega;
+                        *cross_out = half_g * (1.0 - inv_omega);
+                        let shift = departure / sum;
+                        // A plane's departures are rounding: keep its bed exactly, so that a planar
+                        // bed's run does not depend on the order of this sum.
+                        *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
+                            bi + shift
+                        } else {
+                            bi
+                        };
+                        // Stopped at a narrow list's limit that the wide lists would have let it
+                        // pass: the step must be redone with those.
+                        h >= h_limit && h_limit < wide_limit
+                    })
+                },
+            )
             .reduce(|| false, |a, b| a || b);
         let (fluid, ghosts) = self.density.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.smoothing_length.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.pressure.split_at_mut(n);
+        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
+        let (fluid, ghosts) = self.grad_h_cross.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.mass.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
@@ -1180,6 +1215,7 @@ impl Simulation {
         let dpd = self.params.density_per_depth;
         let kernel = self.kernel;
         let total = self.x.len();
+        let cross = &self.grad_h_cross[..total];
         let (x, y, ux, uy, density, mass, h, pressure, bed_z) = (
             &self.x[..total],
             &self.y[..total],
@@ -1207,6 +1243,8 @@ impl Simulation {
                     density: density[j],
                     mass: mass[j],
                     pressure: pressure[j],
+                    grad_h_cross: cross[j],
+                    inv_mass: 1.0 / mass[j],
                     volume: mass[j] / density[j],
                     bed_z: bed_z[j],
                 }
@@ -1479,7 +1517,8 @@ impl ForceInputs<'_> {
         let (kernel, dpd, g) = (self.kernel, self.dpd, GRAVITY);
         let (points, grad, lists, bed) = (self.points, self.grad, self.lists, self.bed);
         let me = &points[i];
-        let (hi, pi) = (me.h, me.pressure);
+        let (hi, p_own, cross_i, mi, inv_mi) =
+            (me.h, me.pressure, me.grad_h_cross, me.mass, me.inv_mass);
         let at_i = kernel.at(hi);
         let (xi, yi, ui, vi) = (me.x, me.y, me.ux, me.uy);
         let (ci, rho_i, bi) = (me.signal_speed, me.density, me.bed_z);
@@ -1588,7 +1627,13 @@ impl ForceInputs<'_> {
             let fj = gradient_factor_of::<SHAPE>(nb.inv_h, nb.dw_norm, r, inv_r);
             let (du, dv) = (ui - nb.ux, vi - nb.uy);
             let pi_ij = stabilisation[k];
-            let (mj, pj) = (nb.mass, nb.pressure);
+            let mj = nb.mass;
+            // From the Lagrangian with h set by ρ̃: a_i = −(g / 2ρ*) Σ_j m_j
+            // [(1 − ψ̃_i min(m_i / m_j, 1)) ∇W(h_i) + (1 − ψ̃_j min(m_j / m_i, 1)) ∇W(h_j)],
+            // Σ m_j (∇W(h_i) / Ω_i + ∇W(h_j) / Ω_j) where the masses are equal. Both weights
+            // are the pair's, so the pair's forces stay opposite.
+            let pi = p_own + cross_i * (1.0 - mi * nb.inv_mass).max(0.0);
+            let pj = nb.pressure + nb.grad_h_cross * (1.0 - mj * inv_mi).max(0.0);
             let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
             tx += coef * dx;
             ty += coef * dy;
@@ -1665,8 +1710,11 @@ struct PairPoint {
     signal_speed: f64,
     density: f64,
     mass: f64,
-    /// The pressure term g / (2 ρ* Ω).
+    /// The pressure term g / (2 ρ* Ω̃), the grad-h term g ψ̃ / 2ρ* and 1 / m (see
+    /// `Simulation::pressure`).
     pressure: f64,
+    grad_h_cross: f64,
+    inv_mass: f64,
     /// m / ρ (area in 2D, length in 1D).
     volume: f64,
     bed_z: f64,
@@ -1727,7 +1775,7 @@ const SLOPE_CAP: f64 = 10.0;
 
 thread_local! {
     /// Per-thread buffer of (distance, mass, bed departure) per pair for the density iterations.
-    static PAIRS: std::cell::RefCell<Vec<(f64, f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
+    static PAIRS: std::cell::RefCell<Vec<(f64, f64, f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
     /// Per-thread per-pair scratch of the force pass.
     static FORCE_PAIRS: std::cell::RefCell<ForcePairs> = std::cell::RefCell::new(ForcePairs::default());
 }
