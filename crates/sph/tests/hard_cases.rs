@@ -678,8 +678,9 @@ fn bowl_json(
 /// 10 cm spacing, reached 0.072 m/s within 5 s, 3 % of √(g h0); with the bed term completed at
 /// wet/dry edges 0.0145 m/s over 50 s, 0.65 %, its energy never above the initial.)
 #[test]
-#[ignore = "reached: max |v| 6.2e-2 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), 0.0198 m/s), \
-            surface off by 4.7 mm; the energy rises 1.8 times the peak kinetic energy; before the bed term \
+#[ignore = "reached (session 21, h from the smoothing density): max |v| 5.9e-2 m/s within 4 s at 10 cm spacing \
+            (bound 1 % of sqrt(g h0), 0.0198 m/s), surface off by 5.2 mm; the energy rises 2.5 times the peak kinetic \
+            energy (h from the mass density: 6.2e-2 m/s, 4.7 mm, 1.8 times); before the bed term \
             was completed at wet/dry edges 0.195 m/s, 1.8 cm and 6.8 times; settled first (numerics.initial_settling_s) \
             3.5e-2 m/s after 8 s, 0.118 after 40 s: the shoreline creeps outward while it settles"]
 fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
@@ -705,8 +706,10 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 /// place of the wall at x = 0 the swing is the same (BENCHMARKS.md, session 20): what made
 /// session 19's bank basin swing once its stage held is this, not the edge.
 #[test]
-#[ignore = "reached (session 20): the swing grows from 1.0-1.9 cm over 0-300 s to 0.6-13.3 cm over \
-            600-900 s, a shoreline particle at 0.6 m/s; the 1.2 m lake meets it (1.2-1.3 cm to 0.6-0.9 cm). \
+#[ignore = "reached (session 21, h from the smoothing density): the swing goes from 0.9-6.4 cm over 0-300 s to \
+            1.3-3.6 cm over 600-900 s, growing at four gauges of five (0.9 -> 3.6 cm at the first); with h from the \
+            mass density (session 20) 1.0-1.9 cm to 0.6-13.3 cm, a shoreline particle at 0.6 m/s; the 1.2 m lake met it \
+            (1.2-1.3 cm to 0.6-0.9 cm). \
             With the Wendland C2 kernel at 2.4 both grow (0.8 m: 10 cm by 200-300 s; 1.2 m: 5-7 cm by \
             500-600 s), a 2.2 m lake decays. The wet/dry-edge imbalance of lake_at_rest_in_a_bowl_with_wet_dry_edges"]
 fn seiche_on_a_bank_with_a_shoreline_does_not_grow() {
