@@ -112,13 +112,12 @@ pub struct Simulation {
     /// Lower bound on each fluid particle's h for the next density pass, set by its much
     /// heavier neighbours at the end of the last step (0: none; see `update_smoothing_floor`).
     smoothing_floor: Vec<f64>,
-    /// The pressure weight g / (2 ρ* Ω̃) of each point on its own kernel's gradient, and the
-    /// grad-h term g ψ̃ / 2ρ* (ψ̃ = 1 − 1/Ω̃) that the weight takes back where a neighbour is
-    /// heavier: see `ForceInputs::at_with`. Ω̃ = α̃ / (α̃ − α + D ρ) with α = −Σ m r ∂W/∂r and α̃
-    /// the same with the masses min(m_i, m_j): the Ω = α / (D ρ) of the mass density where no
-    /// neighbour is heavier.
+    /// The pressure weight P = g / (2 ρ* Ω̃) of each point on its own kernel's gradient; the
+    /// grad-h term g ψ̃ / 2ρ* = g / 2ρ* − P (ψ̃ = 1 − 1/Ω̃) is what the weight takes back where a
+    /// neighbour is heavier: see `ForceInputs::at_with`. Ω̃ = α̃ / (α̃ − α + D ρ) with
+    /// α = −Σ m r ∂W/∂r and α̃ the same with the masses min(m_i, m_j): the Ω = α / (D ρ) of the
+    /// mass density where no neighbour is heavier.
     pub(crate) pressure: Vec<f64>,
-    grad_h_cross: Vec<f64>,
     /// What the gradient and force passes read of each point (fluid and ghost), packed, after
     /// the density (see [`PairPoint`]).
     pair_points: Vec<PairPoint>,
@@ -252,7 +251,6 @@ impl Simulation {
             mass: seed.mass,
             density: seed.density.clone(),
             pressure: vec![0.0; n],
-            grad_h_cross: vec![0.0; n],
             pair_points: Vec::new(),
             velocity_gradient: vec![[0.0; 4]; n],
             friction_radius_power: Vec::new(),
@@ -738,7 +736,6 @@ impl Simulation {
             &mut self.density,
             &mut self.smoothing_length,
             &mut self.pressure,
-            &mut self.grad_h_cross,
             &mut self.search_radius,
             &mut self.bed_z,
         ] {
@@ -811,7 +808,6 @@ impl Simulation {
             self.scratch_u32 = scratch_id;
         }
         self.pressure.resize(n, 0.0);
-        self.grad_h_cross.resize(n, 0.0);
         self.velocity_gradient.resize(n, [0.0; 4]);
         let bed = &self.bed;
         let (x, y) = (&self.x, &self.y);
@@ -849,7 +845,6 @@ impl Simulation {
         retain(&mut self.smoothing_constant, keep);
         retain(&mut self.smoothing_floor, keep);
         retain(&mut self.pressure, keep);
-        retain(&mut self.grad_h_cross, keep);
         retain(&mut self.velocity_gradient, keep);
         retain(&mut self.search_radius, keep);
         retain(&mut self.bed_z, keep);
@@ -884,7 +879,6 @@ impl Simulation {
             self.smoothing_constant.push(constant);
             self.smoothing_floor.push(0.0);
             self.pressure.push(0.0);
-            self.grad_h_cross.push(0.0);
             self.velocity_gradient.push([0.0; 4]);
             self.search_radius.push(0.0);
             let b = self.bed.sample(e.x[k], e.y[k]);
@@ -1031,9 +1025,6 @@ impl Simulation {
         self.density.push(p.density);
         self.smoothing_length.push(p.smoothing_length);
         self.pressure.push(p.pressure);
-        // A ghost's is its source's (copied after the density pass); a buffer's or an
-        // outfall's weight is its pressure term alone.
-        self.grad_h_cross.push(0.0);
         self.velocity_gradient.push([0.0; 4]);
         self.search_radius.push(search_radius);
         self.bed_z.push(p.bed_z);
@@ -1085,121 +1076,115 @@ impl Simulation {
         let narrow_limit_reached = (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
-            (&mut self.pressure[..n], &mut self.grad_h_cross[..n]),
+            &mut self.pressure[..n],
             &mut self.force_bed[..n],
         )
             .into_par_iter()
             .enumerate()
-            .map(
-                |(i, (rho_out, h_out, (pressure_out, cross_out), force_bed_out))| {
-                    let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
-                    let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
-                    // The search radius covers the floor (`prepare_neighbours`).
-                    let h_floor = floor[i].min(h_limit);
-                    let reach = 2.0 * h_limit;
-                    let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
-                    let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
-                    PAIRS.with_borrow_mut(|buffer| {
-                        // Every candidate is written and the write position advances only for
-                        // those within reach (nearly all): no `push` and its capacity test.
-                        let list = lists.of(i);
-                        if buffer.len() < list.len() {
-                            buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
-                        }
-                        let slots = &mut buffer[..list.len()];
-                        let mut kept = 0;
-                        for &j in list {
-                            let j = j as usize;
-                            let (rx, ry) = (x[j] - xi, y[j] - yi);
-                            let r = norm(rx, ry);
-                            // The bed's departure from what the two slopes predict (zero for any
-                            // quadratic bed; see `complete_force_bed`).
-                            let departure = if smooth_bed {
-                                let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
-                                bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
-                            } else {
-                                0.0
-                            };
-                            slots[kept] = (r, mass[j], mass[j].min(mi), departure);
-                            kept += (r < reach) as usize;
-                        }
-                        let pairs = &slots[..kept];
-                        // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
-                        // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
-                        let mut smoothing = *rho_out;
-                        let mut h;
-                        let (mut smoothing_sum, mut smoothing_alpha);
-                        let (mut sum, mut alpha, mut departure);
-                        let mut iterations = 0;
-                        loop {
-                            h = smoothing_length_of(p, constant[i], smoothing)
-                                .min(h_limit)
-                                .max(h_floor);
-                            let at = kernel.at(h);
-                            (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
-                            (sum, alpha, departure) = (0.0, 0.0, 0.0);
-                            // Beyond the support W and ∂W/∂r are zero: no test per pair.
-                            for &(r, m, m_min, delta) in pairs {
-                                let (w, dw) = at.w_and_dw(r);
-                                smoothing_sum += m_min * w;
-                                smoothing_alpha -= m_min * r * dw;
-                                sum += m * w;
-                                alpha -= m * r * dw;
-                                departure += m * w * delta;
-                            }
-                            iterations += 1;
-                            let residual = smoothing - smoothing_sum;
-                            if residual.abs() <= DENSITY_TOLERANCE * smoothing
-                                || h >= h_limit
-                                || h <= h_floor
-                                || iterations == DENSITY_MAX_ITERATIONS
-                            {
-                                break;
-                            }
-                            let denominator = dim * residual + smoothing_alpha;
-                            let next = if denominator > 0.0 {
-                                smoothing * (1.0 - dim * residual / denominator)
-                            } else {
-                                smoothing_sum
-                            };
-                            smoothing = next.clamp(0.5 * smoothing, 2.0 * smoothing);
-                        }
-                        // 1 / Ω̃ = 1 − ψ̃, ψ̃ = (∂ρ/∂h) / (∂ρ̃/∂h + D ρ̃ / h) = (α − D ρ) / α̃ (the
-                        // grad-h term of ρ with h set by ρ̃), clamped as Ω is; 1 where h is pinned
-                        // at a limit (it then does not follow the particle's neighbours).
-                        let inv_omega = if h >= h_limit || h <= h_floor || smoothing_alpha <= 0.0 {
-                            1.0
+            .map(|(i, (rho_out, h_out, pressure_out, force_bed_out))| {
+                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
+                // The search radius covers the floor (`prepare_neighbours`).
+                let h_floor = floor[i].min(h_limit);
+                let reach = 2.0 * h_limit;
+                let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
+                let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
+                PAIRS.with_borrow_mut(|buffer| {
+                    // Every candidate is written and the write position advances only for
+                    // those within reach (nearly all): no `push` and its capacity test.
+                    let list = lists.of(i);
+                    if buffer.len() < list.len() {
+                        buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
+                    }
+                    let slots = &mut buffer[..list.len()];
+                    let mut kept = 0;
+                    for &j in list {
+                        let j = j as usize;
+                        let (rx, ry) = (x[j] - xi, y[j] - yi);
+                        let r = norm(rx, ry);
+                        // The bed's departure from what the two slopes predict (zero for any
+                        // quadratic bed; see `complete_force_bed`).
+                        let departure = if smooth_bed {
+                            let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
+                            bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
                         } else {
-                            ((smoothing_alpha - alpha + dim * sum) / smoothing_alpha)
-                                .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
+                            0.0
                         };
-                        *rho_out = sum;
-                        *h_out = h;
-                        let half_g = g / (2.0 * density_per_depth);
-                        *pressure_out = half_g * inv_omega;
-                        *cross_out = half_g * (1.0 - inv_omega);
-                        let shift = departure / sum;
-                        // A plane's departures are rounding: keep its bed exactly, so that a planar
-                        // bed's run does not depend on the order of this sum.
-                        *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
-                            bi + shift
+                        slots[kept] = (r, mass[j], mass[j].min(mi), departure);
+                        kept += (r < reach) as usize;
+                    }
+                    let pairs = &slots[..kept];
+                    // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
+                    // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
+                    let mut smoothing = *rho_out;
+                    let mut h;
+                    let (mut smoothing_sum, mut smoothing_alpha);
+                    let (mut sum, mut alpha, mut departure);
+                    let mut iterations = 0;
+                    loop {
+                        h = smoothing_length_of(p, constant[i], smoothing)
+                            .min(h_limit)
+                            .max(h_floor);
+                        let at = kernel.at(h);
+                        (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
+                        (sum, alpha, departure) = (0.0, 0.0, 0.0);
+                        // Beyond the support W and ∂W/∂r are zero: no test per pair.
+                        for &(r, m, m_min, delta) in pairs {
+                            let (w, dw) = at.w_and_dw(r);
+                            smoothing_sum += m_min * w;
+                            smoothing_alpha -= m_min * r * dw;
+                            sum += m * w;
+                            alpha -= m * r * dw;
+                            departure += m * w * delta;
+                        }
+                        iterations += 1;
+                        let residual = smoothing - smoothing_sum;
+                        if residual.abs() <= DENSITY_TOLERANCE * smoothing
+                            || h >= h_limit
+                            || h <= h_floor
+                            || iterations == DENSITY_MAX_ITERATIONS
+                        {
+                            break;
+                        }
+                        let denominator = dim * residual + smoothing_alpha;
+                        let next = if denominator > 0.0 {
+                            smoothing * (1.0 - dim * residual / denominator)
                         } else {
-                            bi
+                            smoothing_sum
                         };
-                        // Stopped at a narrow list's limit that the wide lists would have let it
-                        // pass: the step must be redone with those.
-                        h >= h_limit && h_limit < wide_limit
-                    })
-                },
-            )
+                        smoothing = next.clamp(0.5 * smoothing, 2.0 * smoothing);
+                    }
+                    // 1 / Ω̃ = 1 − ψ̃, ψ̃ = (∂ρ/∂h) / (∂ρ̃/∂h + D ρ̃ / h) = (α − D ρ) / α̃ (the
+                    // grad-h term of ρ with h set by ρ̃), clamped as Ω is; 1 where h is pinned
+                    // at a limit (it then does not follow the particle's neighbours).
+                    let inv_omega = if h >= h_limit || h <= h_floor || smoothing_alpha <= 0.0 {
+                        1.0
+                    } else {
+                        ((smoothing_alpha - alpha + dim * sum) / smoothing_alpha)
+                            .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
+                    };
+                    *rho_out = sum;
+                    *h_out = h;
+                    *pressure_out = g / (2.0 * density_per_depth) * inv_omega;
+                    let shift = departure / sum;
+                    // A plane's departures are rounding: keep its bed exactly, so that a planar
+                    // bed's run does not depend on the order of this sum.
+                    *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
+                        bi + shift
+                    } else {
+                        bi
+                    };
+                    // Stopped at a narrow list's limit that the wide lists would have let it
+                    // pass: the step must be redone with those.
+                    h >= h_limit && h_limit < wide_limit
+                })
+            })
             .reduce(|| false, |a, b| a || b);
         let (fluid, ghosts) = self.density.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.smoothing_length.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.pressure.split_at_mut(n);
-        copy_to_ghosts(fluid, ghosts, &self.ghost_source);
-        let (fluid, ghosts) = self.grad_h_cross.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
         let (fluid, ghosts) = self.mass.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
@@ -1215,7 +1200,6 @@ impl Simulation {
         let dpd = self.params.density_per_depth;
         let kernel = self.kernel;
         let total = self.x.len();
-        let cross = &self.grad_h_cross[..total];
         let (x, y, ux, uy, density, mass, h, pressure, bed_z) = (
             &self.x[..total],
             &self.y[..total],
@@ -1243,7 +1227,6 @@ impl Simulation {
                     density: density[j],
                     mass: mass[j],
                     pressure: pressure[j],
-                    grad_h_cross: cross[j],
                     inv_mass: 1.0 / mass[j],
                     volume: mass[j] / density[j],
                     bed_z: bed_z[j],
@@ -1342,8 +1325,9 @@ impl Simulation {
     /// The bed-following form is dv/dt = −t − [(g + v·K·v − t·∇b) / (1 + |∇b|²)] ∇b
     ///   = −t − g∇b − [(v·K·v − (t + g∇b)·∇b) / (1 + |∇b|²)] ∇b.
     /// The leading g∇b is taken as the same pair sum as t, applied to the bed:
-    /// G_i = ρ* Σ_j V_j (b̃_j − b̃_i) (P_i ∇W(h_i) + P_j ∇W(h_j)) (ρ* = density per unit depth,
-    /// b̃ the bed smoothed at the kernel's scale, `complete_force_bed`). Then
+    /// G_i = ρ* Σ_j V_j (b̃_j − b̃_i) (P_ij ∇W(h_i) + P_ji ∇W(h_j)) (ρ* = density per unit depth,
+    /// b̃ the bed smoothed at the kernel's scale, `complete_force_bed`; P_ij the pair's pressure
+    /// weights, P_i = g / (2 ρ* Ω_i) where the masses are equal, see `ForceInputs::at_with`). Then
     /// t + G = ρ* Σ_j V_j (d_j + b̃_j − b̃_i)(…) vanishes for a surface d + b̃ level up to the
     /// particles' zeroth-moment error, whatever the bed's shape: a lake at rest stays at rest.
     /// A pointwise ∇b would leave the O(h²) smoothing error of t unbalanced.
@@ -1515,10 +1499,11 @@ impl ForceInputs<'_> {
         scratch: &mut ForcePairs,
     ) -> (f64, f64, f64) {
         let (kernel, dpd, g) = (self.kernel, self.dpd, GRAVITY);
+        // As the density pass writes P = g / (2 ρ*) where h is pinned: the difference is then 0.
+        let half_g = g / (2.0 * dpd);
         let (points, grad, lists, bed) = (self.points, self.grad, self.lists, self.bed);
         let me = &points[i];
-        let (hi, p_own, cross_i, mi, inv_mi) =
-            (me.h, me.pressure, me.grad_h_cross, me.mass, me.inv_mass);
+        let (hi, p_own, mi, inv_mi) = (me.h, me.pressure, me.mass, me.inv_mass);
         let at_i = kernel.at(hi);
         let (xi, yi, ui, vi) = (me.x, me.y, me.ux, me.uy);
         let (ci, rho_i, bi) = (me.signal_speed, me.density, me.bed_z);
@@ -1631,9 +1616,9 @@ impl ForceInputs<'_> {
             // From the Lagrangian with h set by ρ̃: a_i = −(g / 2ρ*) Σ_j m_j
             // [(1 − ψ̃_i min(m_i / m_j, 1)) ∇W(h_i) + (1 − ψ̃_j min(m_j / m_i, 1)) ∇W(h_j)],
             // Σ m_j (∇W(h_i) / Ω_i + ∇W(h_j) / Ω_j) where the masses are equal. Both weights
-            // are the pair's, so the pair's forces stay opposite.
-            let pi = p_own + cross_i * (1.0 - mi * nb.inv_mass).max(0.0);
-            let pj = nb.pressure + nb.grad_h_cross * (1.0 - mj * inv_mi).max(0.0);
+            // are the pair's, so the pair's forces stay opposite. g ψ̃ / 2ρ* = g / 2ρ* − P.
+            let pi = p_own + (half_g - p_own) * (1.0 - mi * nb.inv_mass).max(0.0);
+            let pj = nb.pressure + (half_g - nb.pressure) * (1.0 - mj * inv_mi).max(0.0);
             let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
             tx += coef * dx;
             ty += coef * dy;
@@ -1710,10 +1695,8 @@ struct PairPoint {
     signal_speed: f64,
     density: f64,
     mass: f64,
-    /// The pressure term g / (2 ρ* Ω̃), the grad-h term g ψ̃ / 2ρ* and 1 / m (see
-    /// `Simulation::pressure`).
+    /// The pressure term g / (2 ρ* Ω̃) and 1 / m (see `Simulation::pressure`).
     pressure: f64,
-    grad_h_cross: f64,
     inv_mass: f64,
     /// m / ρ (area in 2D, length in 1D).
     volume: f64,

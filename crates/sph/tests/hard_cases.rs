@@ -706,10 +706,10 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 /// place of the wall at x = 0 the swing is the same (BENCHMARKS.md, session 20): what made
 /// session 19's bank basin swing once its stage held is this, not the edge.
 #[test]
-#[ignore = "reached (session 21, h from the smoothing density): the swing goes from 0.9-6.4 cm over 0-300 s to \
-            1.3-3.6 cm over 600-900 s, growing at four gauges of five (0.9 -> 3.6 cm at the first); with h from the \
-            mass density (session 20) 1.0-1.9 cm to 0.6-13.3 cm, a shoreline particle at 0.6 m/s; the 1.2 m lake met it \
-            (1.2-1.3 cm to 0.6-0.9 cm). \
+#[ignore = "reached (session 21, h from the smoothing density): the swing goes from 0.9-7.4 cm over 0-300 s to \
+            2.3-7.0 cm over 600-900 s, growing at four gauges of five (1.0 -> 7.0 cm at the first); with h from the \
+            mass density (session 20) 1.0-1.9 cm to 0.6-13.3 cm, a shoreline particle at 0.6 m/s. The growth is chaotic \
+            (other hump heights: BENCHMARKS.md, session 21); the 1.2 m lake meets it (1.2-1.3 cm to 0.8-1.1 cm). \
             With the Wendland C2 kernel at 2.4 both grow (0.8 m: 10 cm by 200-300 s; 1.2 m: 5-7 cm by \
             500-600 s), a 2.2 m lake decays. The wet/dry-edge imbalance of lake_at_rest_in_a_bowl_with_wet_dry_edges"]
 fn seiche_on_a_bank_with_a_shoreline_does_not_grow() {
