@@ -38,7 +38,8 @@ const WIDE_SEARCH_STEPS: u32 = 20;
 /// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap.
 const DENSITY_TOLERANCE: f64 = 1e-8;
 const DENSITY_MAX_ITERATIONS: usize = 30;
-/// The grad-h factor Ω is kept in this range: near-isolated particles have no meaningful one.
+/// The grad-h factor Ω̃ (Ω where the masses are equal) is kept in this range: near-isolated
+/// particles have no meaningful one.
 const OMEGA_RANGE: (f64, f64) = (0.5, 2.0);
 /// Artificial-viscosity coefficient α_v.
 const ARTIFICIAL_VISCOSITY: f64 = 2.0;
@@ -1710,10 +1711,11 @@ pub(crate) fn norm(x: f64, y: f64) -> f64 {
     (x * x + y * y).sqrt()
 }
 
-/// h = (h^D ρ / ρ)^(1/D), capped.
+/// h = (h^D ρ̃ / ρ̃)^(1/D), capped (ρ̃ the smoothing density, see `Simulation::smoothing_constant`;
+/// ρ itself for a particle on a lattice of its own mass).
 #[inline]
-fn smoothing_length_of(p: &Params, constant: f64, density: f64) -> f64 {
-    let ratio = constant / density;
+fn smoothing_length_of(p: &Params, constant: f64, smoothing_density: f64) -> f64 {
+    let ratio = constant / smoothing_density;
     let h = if p.dim == 1 { ratio } else { ratio.sqrt() };
     h.min(p.max_smoothing_length)
 }
