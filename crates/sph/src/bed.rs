@@ -32,6 +32,10 @@ pub struct BedSurface {
     /// Grid beds: per stencil anchor (i, j) (node column, node row from south, row-major from
     /// the south), whether nodes i-1..=i+2 x j-1..=j+2 all exist and are valid.
     full_stencil: Vec<bool>,
+    /// Profile beds whose points are evenly spaced: the first x and 1 / spacing, from which a
+    /// lookup finds its segment directly (the 1D lakes' 801-point profiles took 12 % of their
+    /// runs in the binary search).
+    profile_grid: Option<(f64, f64)>,
 }
 
 /// Catmull–Rom weights for the value alone at fraction t in [0, 1).
@@ -73,9 +77,20 @@ impl BedSurface {
             Bed::Grid(g) => full_stencils(g),
             _ => Vec::new(),
         };
+        let profile_grid = match bed {
+            Bed::Profile { x, .. } if x.len() >= 2 => {
+                let step = (x[x.len() - 1] - x[0]) / (x.len() - 1) as f64;
+                let even = x
+                    .windows(2)
+                    .all(|w| ((w[1] - w[0]) - step).abs() <= 1e-9 * step.abs());
+                (even && step > 0.0).then(|| (x[0], 1.0 / step))
+            }
+            _ => None,
+        };
         BedSurface {
             bed: bed.clone(),
             full_stencil,
+            profile_grid,
         }
     }
 
@@ -100,7 +115,7 @@ impl BedSurface {
                 dz_dy: *slope_y,
                 ..Default::default()
             },
-            Bed::Profile { x: xs, z: zs } => profile(xs, zs, x),
+            Bed::Profile { x: xs, z: zs } => profile(xs, zs, x, self.profile_grid),
             Bed::Grid(g) => grid(g, &self.full_stencil, x, y),
         }
     }
@@ -119,7 +134,7 @@ impl BedSurface {
     }
 }
 
-fn profile(xs: &[f64], zs: &[f64], x: f64) -> BedSample {
+fn profile(xs: &[f64], zs: &[f64], x: f64, grid: Option<(f64, f64)>) -> BedSample {
     let n = xs.len();
     if n == 1 {
         return BedSample {
@@ -128,7 +143,22 @@ fn profile(xs: &[f64], zs: &[f64], x: f64) -> BedSample {
         };
     }
     // Index of the segment containing x (clamped to the ends: constant slope beyond).
-    let k = xs.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1;
+    let k = match grid {
+        Some((x0, per_step)) => {
+            // Guessed from the even spacing, then moved to the segment with xs[k] <= x <
+            // xs[k + 1] (or an end): the segment the search below finds, whatever the rounding.
+            let guess = ((x - x0) * per_step).max(0.0) as usize;
+            let mut k = guess.min(n - 2);
+            while k > 0 && xs[k] > x {
+                k -= 1;
+            }
+            while k < n - 2 && xs[k + 1] <= x {
+                k += 1;
+            }
+            k
+        }
+        None => xs.partition_point(|&xi| xi <= x).clamp(1, n - 1) - 1,
+    };
     let slope = (zs[k + 1] - zs[k]) / (xs[k + 1] - xs[k]);
     BedSample {
         z: zs[k] + slope * (x - xs[k]),
@@ -396,6 +426,37 @@ mod tests {
                 "z at ({x}, {y})"
             );
         }
+    }
+
+    /// An evenly spaced profile's direct segment lookup picks the segment the binary search
+    /// picks, at the points themselves, between them, beyond both ends and at NaN.
+    #[test]
+    fn even_profile_lookup_gives_the_same_bits_as_the_search() {
+        let xs: Vec<f64> = (0..801).map(|k| -0.3 + k as f64 * 0.00125).collect();
+        let zs: Vec<f64> = xs.iter().map(|&x| (7.0 * x).sin()).collect();
+        let bed = BedSurface::new(&Bed::Profile {
+            x: xs.clone(),
+            z: zs.clone(),
+        });
+        assert!(bed.profile_grid.is_some());
+        let mut probes: Vec<f64> = xs.clone();
+        probes.extend(xs.iter().map(|x| x + 0.0004));
+        probes.extend(xs.iter().map(|x| x - 1e-15));
+        probes.extend([-5.0, -0.3000001, 0.7, 0.70000001, 9.0, f64::NAN]);
+        for x in probes {
+            let (fast, searched) = (bed.sample(x, 0.0), profile(&xs, &zs, x, None));
+            assert_eq!(fast.z.to_bits(), searched.z.to_bits(), "z at {x}");
+            assert_eq!(
+                fast.dz_dx.to_bits(),
+                searched.dz_dx.to_bits(),
+                "slope at {x}"
+            );
+        }
+        let uneven = BedSurface::new(&Bed::Profile {
+            x: vec![0.0, 1.0, 3.0],
+            z: vec![0.0, 1.0, 0.0],
+        });
+        assert!(uneven.profile_grid.is_none());
     }
 
     #[test]

@@ -470,11 +470,16 @@ impl Simulation {
         if self.friction_radius_valid {
             return;
         }
-        let friction = FrictionModel::new(&self.params, &self.manning);
-        let density = &self.density[..self.n];
         self.friction_radius_power.clear();
-        self.friction_radius_power
-            .par_extend(density.par_iter().map(|&rho| friction.radius_power(rho)));
+        if matches!(self.manning, ManningField::Uniform(n) if n == 0.0) {
+            // Frictionless: the factor is 1 without reading R^{4/3} (a `powf` per particle).
+            self.friction_radius_power.resize(self.n, 1.0);
+        } else {
+            let friction = FrictionModel::new(&self.params, &self.manning);
+            let density = &self.density[..self.n];
+            self.friction_radius_power
+                .par_extend(density.par_iter().map(|&rho| friction.radius_power(rho)));
+        }
         self.friction_radius_valid = true;
     }
 
