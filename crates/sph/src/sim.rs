@@ -35,8 +35,12 @@ const NARROW_SEARCH_MARGIN: f64 = 1.05;
 /// After a redone step, the lists stay wide for this many steps (a scene whose fronts keep
 /// outgrowing the narrow margin would otherwise redo most steps).
 const WIDE_SEARCH_STEPS: u32 = 20;
-/// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap.
-const DENSITY_TOLERANCE: f64 = 1e-8;
+/// Newton–Raphson tolerance on |R| / ρ for the density, and its iteration cap. The density is
+/// always the exact sum at the h it ends at; the tolerance bounds how far h is from
+/// (constant / ρ̃)^(1/D): 1e-6 / D relatively, orders below the scheme's own errors. At 1e-8
+/// the continuity prediction's residual (1e-7 to 1e-6) cost most particles a second sum over
+/// their pairs (BENCHMARKS.md, session 24).
+const DENSITY_TOLERANCE: f64 = 1e-6;
 const DENSITY_MAX_ITERATIONS: usize = 30;
 /// The grad-h factor Ω̃ (Ω where the masses are equal) is kept in this range: near-isolated
 /// particles have no meaningful one.
