@@ -16,10 +16,11 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
     let one_d = sim.params.dim == 1;
     let (mut depth_mass, mut shepard, mut mom_x, mut mom_y) = (0.0, 0.0, 0.0, 0.0);
     let mut sides = LatticeSides::NONE;
+    let can_hide = sim.can_hide();
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        if r < 2.0 * h {
+        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, sim.walls_within(x, y, r))) {
             let w = kernel.w(r, h);
             let volume = sim.mass[j] / sim.density[j];
             let (vx, vy) = sim.velocity_of(j);
@@ -161,10 +162,11 @@ const MAX_LINE_SAMPLES: usize = 200_000;
 fn depth_and_unit_discharge(sim: &Simulation, x: f64, y: f64) -> (f64, f64, f64) {
     let kernel = sim.kernel();
     let (mut depth_mass, mut qx, mut qy) = (0.0, 0.0, 0.0);
+    let can_hide = sim.can_hide();
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        if r < 2.0 * h {
+        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, sim.walls_within(x, y, r))) {
             let mw = sim.mass[j] * kernel.w(r, h);
             let (vx, vy) = sim.velocity_of(j);
             depth_mass += mw;
@@ -478,6 +480,9 @@ impl ExtentGrids {
         let dpd = sim.params.density_per_depth;
         let chunk = band_rows * ncols;
         let (start_ref, listed_ref) = (&start, &listed);
+        let can_hide = sim.can_hide();
+        let ghosts = sim.n..sim.n + sim.ghost_source.len();
+        let thinnest = sim.thinnest_wall_m();
         self.sums
             .par_chunks_mut(4 * chunk)
             .zip(self.max_depth.values.par_chunks_mut(chunk))
@@ -513,6 +518,40 @@ impl ExtentGrids {
                     let inv_h = 1.0 / h;
                     let inv_hd = inv_h * inv_h;
                     let (mass_w, volume_w) = (mass * sigma * inv_hd, volume * sigma * inv_hd);
+                    // Where a wall may stand between the point and a cell (see
+                    // `Simulation::reaches`), cell by cell; a ghost is seen only on its walls'
+                    // fluid side, which each row's cells are masked to.
+                    let ghost = can_hide && ghosts.contains(&j);
+                    let check_walls = can_hide
+                        && if ghost {
+                            let s = sim.ghost_source[j - sim.n] as usize;
+                            r_max + crate::sim::norm(sim.x[s] - x, sim.y[s] - y) > thinnest
+                        } else {
+                            r_max > thinnest && sim.walls_within(x, y, r_max)
+                        };
+                    if check_walls {
+                        for k in r0..=r1 {
+                            let cy = gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs;
+                            for c in c0..=c1 {
+                                let cx = gx0 + (c as f64 + 0.5) * cs;
+                                if !sim.reaches(j, cx, cy, true) {
+                                    continue;
+                                }
+                                let first = (k - first_row) * ncols + c;
+                                sums.part(first..first + 1).add_row::<SHAPE>(
+                                    cx - x,
+                                    cs,
+                                    (cy - y) * (cy - y),
+                                    inv_h,
+                                    mass_w,
+                                    volume_w,
+                                    (vx, vy),
+                                );
+                            }
+                        }
+                        continue;
+                    }
+                    let seen_from = ghost.then(|| sim.ghost_seen_from(j));
                     for k in r0..=r1 {
                         let dy = gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y;
                         // A narrow support takes its box's whole row (the cells beyond the
@@ -533,6 +572,26 @@ impl ExtentGrids {
                         let (first, len) = ((k - first_row) * ncols + a, b + 1 - a);
                         let x_first = gx0 + (a as f64 + 0.5) * cs - x;
                         let row = sums.part(first..first + len);
+                        if let Some(planes) = seen_from {
+                            let cy = y + dy;
+                            let seen = |c: usize| {
+                                let cx = x + x_first + c as f64 * cs;
+                                planes.iter().all(|&[pa, pb, pc]| {
+                                    pa * cx + pb * cy + pc >= -crate::walls::SIDE_TOLERANCE_M
+                                })
+                            };
+                            row.add_row_where::<SHAPE>(
+                                x_first,
+                                cs,
+                                dy * dy,
+                                inv_h,
+                                mass_w,
+                                volume_w,
+                                (vx, vy),
+                                seen,
+                            );
+                            continue;
+                        }
                         row.add_row::<SHAPE>(
                             x_first,
                             cs,
@@ -683,6 +742,36 @@ impl<'a> CellSums<'a> {
         }
     }
 
+    /// As [`Self::add_row`], for the cells `keep` (by index in the row) holds for only.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn add_row_where<const SHAPE: u8>(
+        self,
+        x_first: f64,
+        cs: f64,
+        dy2: f64,
+        inv_h: f64,
+        mass_w: f64,
+        volume_w: f64,
+        (vx, vy): (f64, f64),
+        keep: impl Fn(usize) -> bool,
+    ) {
+        let len = self.mass.len();
+        for c in 0..len {
+            if !keep(c) {
+                continue;
+            }
+            let dx = x_first + (c as i32) as f64 * cs;
+            let q = (dx * dx + dy2).sqrt() * inv_h;
+            let f = unit_w_of::<SHAPE>(q);
+            let vw = volume_w * f;
+            self.mass[c] += mass_w * f;
+            self.volume[c] += vw;
+            self.volume_vx[c] += vw * vx;
+            self.volume_vy[c] += vw * vy;
+        }
+    }
+
     /// Fold this step's sums into the maxima and zero them for the next step. A cell whose
     /// maximum depth is NaN lies outside the domain.
     #[inline(always)]
@@ -727,14 +816,15 @@ mod tests {
     use super::*;
     use floodsph_scenario::{parse, prepare, FileAccess};
 
-    /// Depth and Shepard velocity at a point, summed over every point (no search).
+    /// Depth and Shepard velocity at a point, summed over every point it sees (no search, no
+    /// shortcut past the walls).
     fn brute_force(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64, f64)> {
         let kernel = sim.kernel();
         let (mut dm, mut sh, mut mx, mut my) = (0.0, 0.0, 0.0, 0.0);
         for j in 0..sim.x.len() {
             let h = sim.smoothing_length[j];
             let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-            if r < 2.0 * h {
+            if r < 2.0 * h && sim.reaches(j, x, y, true) {
                 let w = kernel.w(r, h);
                 let v = sim.mass[j] / sim.density[j];
                 let (vx, vy) = sim.velocity_of(j);

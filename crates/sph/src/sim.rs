@@ -597,6 +597,7 @@ impl Simulation {
         self.cells.set_query_radius(&self.list_radius);
         self.lists
             .build(&self.cells, &self.x, &self.y, &self.list_radius, n);
+        self.hide_pairs_behind_walls();
         self.lists_pruned = false;
         self.wide_search_steps = WIDE_SEARCH_STEPS;
         self.widened_steps += 1;
@@ -730,6 +731,7 @@ impl Simulation {
         }
         self.lists
             .build(&self.cells, &self.x, &self.y, &self.list_radius, n);
+        self.hide_pairs_behind_walls();
         self.lists_pruned = false;
     }
 
@@ -1022,6 +1024,89 @@ impl Simulation {
             }
         }
         self.open.outfall = out;
+    }
+
+    /// Whether point j's kernel reaches (x, y) unobstructed: no edge of the domain between
+    /// them, and for a wall's ghost, (x, y) on the fluid side of the walls it mirrors and in
+    /// sight of its source. Always so in a convex domain; in a DEM with NODATA cells a wall
+    /// thinner than a support would otherwise let the water on its two sides push on each
+    /// other, and a ghost read as water behind it. Buffers and outfalls lie beyond their own
+    /// open edges and are always seen. `walls_near`: whether an edge may lie within
+    /// |x - x_j| of (x, y) (if not, nothing stands between it and a particle).
+    #[inline]
+    pub(crate) fn reaches(&self, j: usize, x: f64, y: f64, walls_near: bool) -> bool {
+        let (n, ghosts) = (self.n, self.ghost_source.len());
+        if j < n {
+            !(walls_near && self.walls.blocks(x, y, self.x[j], self.y[j]))
+        } else if j < n + ghosts {
+            // An image's wall need not be near (x, y) for (x, y) to be behind its line.
+            let s = self.ghost_source[j - n] as usize;
+            self.ghost_mirror[j - n].seen_from(x, y)
+                && !self.walls.blocks(x, y, self.x[s], self.y[s])
+        } else {
+            true
+        }
+    }
+
+    /// Whether a point's kernel can be hidden from (x, y) at all (see [`Self::reaches`]): only
+    /// in a domain whose edge can stand between two of its points.
+    #[inline]
+    pub(crate) fn can_hide(&self) -> bool {
+        self.walls.can_hide()
+    }
+
+    /// Within this distance no wall stands between two points (see [`Walls::thinnest_m`]).
+    #[inline]
+    pub(crate) fn thinnest_wall_m(&self) -> f64 {
+        self.walls.thinnest_m()
+    }
+
+    /// The half-planes from which ghost j is seen (see [`Mirror::seen_from`]).
+    #[inline]
+    pub(crate) fn ghost_seen_from(&self, j: usize) -> [[f64; 3]; 2] {
+        self.ghost_mirror[j - self.n].seen_from
+    }
+
+    /// Whether an edge of the domain may lie within `radius` of (x, y).
+    #[inline]
+    pub(crate) fn walls_within(&self, x: f64, y: f64, radius: f64) -> bool {
+        !self.walls.far_from_walls(x, y, radius)
+    }
+
+    /// Drop from the lists the pairs that a wall stands between (see [`Self::reaches`]), in a
+    /// domain that can hide. A pair of particles is tested alike from either end, so its two
+    /// entries go together and the forces stay opposite.
+    #[inline(never)]
+    fn hide_pairs_behind_walls(&mut self) {
+        if !self.can_hide() {
+            return;
+        }
+        let n = self.n;
+        let thinnest = self.thinnest_wall_m();
+        let mut lists = std::mem::take(&mut self.lists);
+        let sim = &*self;
+        lists
+            .blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, block)| {
+                for k in 0..CHUNK.min(n - c * CHUNK) {
+                    let i = c * CHUNK + k;
+                    let (xi, yi) = (sim.x[i], sim.y[i]);
+                    let farthest2 = block.of(k).iter().fold(0.0, |a: f64, &j| {
+                        let j = j as usize;
+                        let (dx, dy) = (sim.x[j] - xi, sim.y[j] - yi);
+                        a.max(dx * dx + dy * dy)
+                    });
+                    let farthest = farthest2.sqrt();
+                    let near = farthest > thinnest && sim.walls_within(xi, yi, farthest);
+                    let ghosts = n..n + sim.ghost_source.len();
+                    if near || block.of(k).iter().any(|&j| ghosts.contains(&(j as usize))) {
+                        block.retain(k, |j| sim.reaches(j as usize, xi, yi, near));
+                    }
+                }
+            });
+        self.lists = lists;
     }
 
     /// Append a point that is not water (a ghost, a buffer or an outfall point) after the

@@ -16,7 +16,15 @@ pub struct Mirror {
     /// What happens to a vector (velocity): `m` across a wall (the normal component reverses),
     /// the identity across an open boundary (the flow continues through it).
     pub v: [f64; 4],
+    /// The fluid side of each wall mirrored across, as half-planes a x + b y + c >= 0 (an
+    /// unused one is 0 x + 0 y + 1): only points there see the image. Across a wall thinner
+    /// than a support, the image lands in the water on the wall's far side, which it must not
+    /// reach.
+    pub seen_from: [[f64; 3]; 2],
 }
+
+/// How far (m) behind a wall's line a point still counts as on its fluid side.
+pub(crate) const SIDE_TOLERANCE_M: f64 = 1e-9;
 
 fn compose(a: &[f64; 4], b: &[f64; 4]) -> [f64; 4] {
     [
@@ -41,6 +49,7 @@ impl Mirror {
             m,
             t: [2.0 * an * nx, 2.0 * an * ny],
             v: m,
+            seen_from: [[nx, ny, -an], [0.0, 0.0, 1.0]],
         }
     }
 
@@ -54,7 +63,17 @@ impl Mirror {
                 a[2] * first.t[0] + a[3] * first.t[1] + self.t[1],
             ],
             v: compose(&self.v, &first.v),
+            seen_from: [first.seen_from[0], self.seen_from[0]],
         }
+    }
+
+    /// Whether a point at (x, y) is on the fluid side of every wall this mirrors across (a
+    /// hair's tolerance: a particle on the wall sees its image).
+    #[inline]
+    pub fn seen_from(&self, x: f64, y: f64) -> bool {
+        self.seen_from
+            .iter()
+            .all(|&[a, b, c]| a * x + b * y + c >= -SIDE_TOLERANCE_M)
     }
 
     #[inline]
@@ -159,6 +178,38 @@ pub struct PlanWalls {
     /// Chebyshev distance, in bins, from each bin to the nearest bin holding a segment: a point
     /// in a bin at distance k is at least (k - 1) bins from every wall.
     clearance: Vec<u16>,
+    /// Whether the edge can stand between two points of the domain (a DEM with NODATA cells:
+    /// a thin wall, a reflex corner). A rectangle is convex: every line between two of its
+    /// points stays inside, and every point is on the fluid side of every wall.
+    hides: bool,
+    /// How far behind each segment's line (within its extent) the domain resumes: the wall's
+    /// thickness there; infinite where nothing lies behind it within [`THICKNESS_SCAN_CELLS`]
+    /// cells (the DEM's outer edge, a wide block).
+    thickness_m: Vec<f64>,
+    /// The thinnest of them: no two points closer than this can have a wall between them.
+    thinnest_m: f64,
+}
+
+/// How many cells behind a wall are searched for the domain resuming beyond it.
+const THICKNESS_SCAN_CELLS: usize = 256;
+
+/// How far behind the line of `s` (a grid edge, within its extent) the cells of `cells` resume.
+fn wall_thickness(cells: &CellDomain, s: &Segment) -> f64 {
+    let cs = cells.geometry().cell_size;
+    let count = ((s.length() / cs).round() as usize).max(1);
+    for k in 0..THICKNESS_SCAN_CELLS {
+        let depth = (k as f64 + 0.5) * cs;
+        let resumes = (0..count).any(|m| {
+            let f = (m as f64 + 0.5) / count as f64;
+            let x = s.a[0] + f * (s.b[0] - s.a[0]) - depth * s.normal[0];
+            let y = s.a[1] + f * (s.b[1] - s.a[1]) - depth * s.normal[1];
+            cells.contains(x, y)
+        });
+        if resumes {
+            return k as f64 * cs;
+        }
+    }
+    f64::INFINITY
 }
 
 /// What the domain is, for inside tests.
@@ -395,7 +446,25 @@ impl Walls {
             Domain::Cells(cells) => cells.geometry().cell_size,
             _ => f64::INFINITY,
         };
+        let hides = match domain {
+            Domain::Cells(cells) => {
+                cells
+                    .inside
+                    .iter()
+                    .map(|w| w.count_ones() as usize)
+                    .sum::<usize>()
+                    < cells.geometry.ncols * cells.geometry.nrows
+            }
+            _ => false,
+        };
         let segments = split_open(segments, open, piece);
+        let thickness_m: Vec<f64> = match domain {
+            Domain::Cells(cells) if hides => {
+                segments.iter().map(|s| wall_thickness(cells, s)).collect()
+            }
+            _ => vec![f64::INFINITY; segments.len()],
+        };
+        let thinnest_m = thickness_m.iter().cloned().fold(f64::INFINITY, f64::min);
         let [xmin, ymin, xmax, ymax] = domain.bounds();
         let extent = (xmax - xmin).max(ymax - ymin);
         let bin_size = typical_radius.max(extent / 1024.0).max(1e-9);
@@ -430,7 +499,43 @@ impl Walls {
             bin_start,
             bin_segments,
             clearance,
+            hides,
+            thickness_m,
+            thinnest_m,
         })
+    }
+
+    /// Whether a wall can stand between two points of the domain; where not (a channel, a
+    /// rectangle, a DEM without NODATA), [`Self::blocks`] is always false.
+    pub fn can_hide(&self) -> bool {
+        matches!(self, Walls::Plan(w) if w.hides)
+    }
+
+    /// Whether a wall stands between a and b (see `PlanWalls::blocks`): the two points then do
+    /// not see each other, whatever their distance.
+    pub fn blocks(&self, xa: f64, ya: f64, xb: f64, yb: f64) -> bool {
+        match self {
+            Walls::Plan(w) if w.hides => w.blocks(xa, ya, xb, yb),
+            _ => false,
+        }
+    }
+
+    /// The distance within which no wall can stand between two points of the domain (the
+    /// thinnest wall's thickness; infinite where none can).
+    pub fn thinnest_m(&self) -> f64 {
+        match self {
+            Walls::Plan(w) if w.hides => w.thinnest_m,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Whether no part of the edge lies within `dist` of (x, y) (false when the walls cannot
+    /// tell).
+    pub fn far_from_walls(&self, x: f64, y: f64, dist: f64) -> bool {
+        match self {
+            Walls::Plan(w) => w.far_from_walls(x, y, dist),
+            Walls::Channel { .. } => false,
+        }
     }
 
     /// The mirrors that make ghosts of a particle at (x, y) for kernels reaching `radius`.
@@ -606,6 +711,40 @@ impl PlanWalls {
             }
         }
         n
+    }
+
+    /// Whether a wall hides b from a or a from b: the one on a wall's fluid side, the other
+    /// behind its line with its foot on the wall. Behind a wall thinner than the kernel's
+    /// support, that is the water on the far side. A straight line through NODATA is not the
+    /// test: at a reflex corner of the domain it would cut pairs of water particles on either
+    /// side of the corner apart, the kernel's support would jump as a particle passes the
+    /// corner, and a lake in an L-shaped basin would not stay at rest; a point behind a thick
+    /// block's wall with its foot on that wall is inside the block, so no pair of particles
+    /// is ever hidden there.
+    fn blocks(&self, xa: f64, ya: f64, xb: f64, yb: f64) -> bool {
+        let reach = ((xb - xa) * (xb - xa) + (yb - ya) * (yb - ya)).sqrt();
+        // The hidden point lies beyond the wall's thickness: most pairs are closer than that.
+        if reach <= self.thinnest_m {
+            return false;
+        }
+        let hides = |(xa, ya): (f64, f64), (xb, yb): (f64, f64)| {
+            let mut hidden = false;
+            self.for_each_segment_near(xb - reach, yb - reach, xb + reach, yb + reach, |k| {
+                if hidden {
+                    return;
+                }
+                let s = &self.segments[k];
+                let (da, _) = s.project(xa, ya);
+                let (db, fb) = s.project(xb, yb);
+                let tol = 1e-9 / s.length().max(1e-300);
+                hidden = da >= -SIDE_TOLERANCE_M
+                    && db < -SIDE_TOLERANCE_M
+                    && -db > self.thickness_m[k]
+                    && (-tol..=1.0 + tol).contains(&fb);
+            });
+            hidden
+        };
+        hides((xa, ya), (xb, yb)) || hides((xb, yb), (xa, ya))
     }
 
     /// Whether no wall segment lies within `dist` of (x, y), by the clearance map (false when
@@ -1084,5 +1223,74 @@ mod tests {
         let m = Mirror::across([1.0, 0.0], [0.0, 0.0]);
         // v = (a x + b y, c x + d y) mirrored in x: v'(x, y) = (-v_x(-x, y), v_y(-x, y)).
         assert_eq!(m.gradient([1.0, 2.0, 3.0, 4.0]), [1.0, -2.0, -3.0, 4.0]);
+    }
+
+    /// Walls on a grid of 1 m cells, `nodata(col, row)` (row 0 the southernmost) outside.
+    fn walls_of_cells(ncols: usize, nrows: usize, nodata: impl Fn(usize, usize) -> bool) -> Walls {
+        let mut values = vec![0.0; ncols * nrows];
+        for row in 0..nrows {
+            for col in 0..ncols {
+                if nodata(col, row) {
+                    // Storage rows run from the north.
+                    values[(nrows - 1 - row) * ncols + col] = f64::NAN;
+                }
+            }
+        }
+        let g = Grid {
+            x0: 0.0,
+            y0: 0.0,
+            cell_size: 1.0,
+            ncols,
+            nrows,
+            values,
+        };
+        Walls::of(&Domain::Cells(CellDomain::of(&g)), 1.0, &[])
+    }
+
+    #[test]
+    fn a_thin_wall_hides_what_is_behind_it_and_a_reflex_corner_hides_nothing() {
+        // A wall one cell thick at x = 10..11, y = 0..6 of a 20 x 10 basin: water at y > 6
+        // passes round its end.
+        let thin = walls_of_cells(20, 10, |c, r| c == 10 && r < 6);
+        assert!(thin.can_hide());
+        for (a, b, hidden) in [
+            ((9.5, 3.0), (11.5, 3.0), true),
+            ((9.8, 0.2), (11.2, 1.0), true),
+            // Round the wall's end: in sight of each other.
+            ((9.5, 6.5), (11.5, 6.5), false),
+            // Both on one side.
+            ((8.0, 3.0), (9.9, 5.0), false),
+            ((11.1, 3.0), (12.0, 1.0), false),
+        ] {
+            assert_eq!(thin.blocks(a.0, a.1, b.0, b.1), hidden, "{a:?} -> {b:?}");
+            assert_eq!(thin.blocks(b.0, b.1, a.0, a.1), hidden, "{b:?} -> {a:?}");
+        }
+        // A thick NODATA block in the south-west quadrant: every pair of points in the water
+        // sees the other, even where the line between them cuts the block's corner.
+        let ell = walls_of_cells(20, 20, |c, r| c < 10 && r < 10);
+        for (a, b) in [
+            ((10.5, 9.0), (9.0, 10.5)),
+            ((10.2, 8.9), (9.3, 10.1)),
+            ((10.5, 5.0), (11.0, 9.5)),
+        ] {
+            assert!(!ell.blocks(a.0, a.1, b.0, b.1), "{a:?} -> {b:?}");
+            assert!(!ell.blocks(b.0, b.1, a.0, a.1), "{b:?} -> {a:?}");
+        }
+        // A rectangle cannot hide.
+        assert!(!rect().can_hide());
+        assert!(!walls_of_cells(4, 4, |_, _| false).can_hide());
+    }
+
+    #[test]
+    fn an_image_is_seen_only_from_its_walls_fluid_side() {
+        // The wall x = 10 with the water west of it (normal -x), and a corner's double image.
+        let west = Mirror::across([-1.0, 0.0], [10.0, 0.0]);
+        assert_eq!(west.point(9.0, 3.0), (11.0, 3.0));
+        assert!(west.seen_from(9.5, 3.0) && west.seen_from(10.0, -50.0));
+        assert!(!west.seen_from(10.5, 3.0));
+        let south = Mirror::across([0.0, 1.0], [0.0, 0.0]);
+        let corner = west.after(&south);
+        assert!(corner.seen_from(9.0, 1.0));
+        assert!(!corner.seen_from(9.0, -1.0) && !corner.seen_from(11.0, 1.0));
     }
 }

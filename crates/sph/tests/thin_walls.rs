@@ -1,0 +1,99 @@
+//! A wall of NODATA cells thinner than the kernel's support: a flood wall, a building's side.
+//! Water on one side must neither push on the water on the other (two lakes at different
+//! levels stay at rest) nor be read there (a dry basin behind the wall stays dry in the gauges
+//! and the result grids), though the kernels of the particles next to the wall reach across it.
+
+mod common;
+use common::*;
+use floodsph_sph::{run, NoObserver, Simulation};
+
+/// A 20 x 6 m flat basin of 1 m cells, split at x = 10..11 m by a column of NODATA cells; water
+/// at `left_level` west of it and, if given, at `right_level` east of it. 0.5 m spacing: the
+/// support (2 h = 1.2 m) is wider than the wall.
+fn split_basin(left_level: f64, right_level: Option<f64>, duration_s: f64) -> String {
+    let (ncols, nrows) = (20, 6);
+    let z: Vec<&str> = (0..nrows * ncols)
+        .map(|k| if k % ncols == 10 { "null" } else { "0.0" })
+        .collect();
+    let right = right_level.map_or(String::new(), |level| {
+        format!(r#", {{ "box": [11, 0, 20, 6], "level": {level} }}"#)
+    });
+    format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": {duration_s},
+        "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": 1, "ncols": {ncols}, "nrows": {nrows}, "z": [{}] }} }},
+        "manning": 0.0,
+        "initial_water": [ {{ "box": [0, 0, 10, 6], "level": {left_level} }}{right} ],
+        "output": {{ "interval_s": 1.0 }},
+        "numerics": {{ "particle_spacing_m": 0.5 }} }}"#,
+        z.join(",")
+    )
+}
+
+/// Particles west and east of the wall, and the fastest speed.
+fn census(sim: &Simulation) -> (usize, usize, f64) {
+    let snapshot = sim.snapshot();
+    let west = snapshot.iter().filter(|s| s.x < 10.0).count();
+    let fastest = snapshot
+        .iter()
+        .map(|s| s.vx.hypot(s.vy))
+        .fold(0.0, f64::max);
+    (west, snapshot.len() - west, fastest)
+}
+
+#[test]
+fn two_lakes_either_side_of_a_thin_wall_stay_at_rest() {
+    // Before the walls hid what is behind them, the two lakes pushed on each other through the
+    // wall: 0.5 m/s within 10 s, and each side's level off by tens of centimetres.
+    let p = prepared(&split_basin(1.0, Some(0.3), 10.0));
+    let pool = pool(2);
+    let mut sim = Simulation::from_scenario(&p, &pool).unwrap();
+    let (west0, east0, _) = census(&sim);
+    let (level_west0, level_east0) = (depth_at(&sim, 5.0, 3.0), depth_at(&sim, 15.0, 3.0));
+    sim.advance_to(10.0, &pool).unwrap();
+    let (west, east, fastest) = census(&sim);
+    assert_eq!((west, east), (west0, east0), "particles crossed the wall");
+    // A lake at rest on a flat bed is exact to round-off.
+    assert!(fastest < 1e-9, "fastest particle {fastest} m/s");
+    for (x, before) in [(5.0, level_west0), (15.0, level_east0)] {
+        let after = depth_at(&sim, x, 3.0);
+        assert!(
+            (after - before).abs() < 1e-9,
+            "depth at x = {x}: {before} -> {after}"
+        );
+    }
+    // Next to the wall, each side reads its own lake (to the lattice's 0.4 % ripple), not a
+    // mixture with the other.
+    let (west_edge, east_edge) = (depth_at(&sim, 9.75, 3.0), depth_at(&sim, 11.25, 3.0));
+    assert!(
+        (west_edge - 1.0).abs() < 5e-3,
+        "west of the wall {west_edge}"
+    );
+    assert!(
+        (east_edge - 0.3).abs() < 5e-3 * 0.3,
+        "east of the wall {east_edge}"
+    );
+}
+
+#[test]
+fn a_dry_basin_behind_a_thin_wall_reads_dry() {
+    // Before, the ghosts of the water west of the wall, mirrored across it, landed east of it
+    // and were read as water: 0.50 m east of the wall in the gauges and the maximum-depth grid
+    // (1.0 m at a 1 m spacing), with no particle there.
+    let p = prepared(&split_basin(1.0, None, 5.0));
+    let out = run(&p, &pool(2), &mut NoObserver).unwrap();
+    let (depth, arrival, speed) = (&out.max_depth, &out.arrival_time, &out.max_velocity);
+    for row in 0..depth.nrows {
+        for col in 11..depth.ncols {
+            let d = depth.at(col, row);
+            assert_eq!(d, 0.0, "max depth at column {col}, row {row}");
+            assert!(arrival.at(col, row).is_nan() && speed.at(col, row).is_nan());
+        }
+        // The lake itself reads its depth up to the wall.
+        let next_to_wall = depth.at(9, row);
+        assert!(
+            (next_to_wall - 1.0).abs() < 5e-3,
+            "row {row}: {next_to_wall}"
+        );
+    }
+    assert!(out.summary.particles_final > 0);
+}
