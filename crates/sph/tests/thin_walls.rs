@@ -8,9 +8,14 @@ use common::*;
 use floodsph_sph::{run, NoObserver, Simulation};
 
 /// A 20 x 6 m flat basin of 1 m cells, split at x = 10..11 m by a column of NODATA cells; water
-/// at `left_level` west of it and, if given, at `right_level` east of it. 0.5 m spacing: the
-/// support (2 h = 1.2 m) is wider than the wall.
-fn split_basin(left_level: f64, right_level: Option<f64>, duration_s: f64) -> String {
+/// at `left_level` from x = 0 to `left_end` (at most 10) and, if given, at `right_level` east of
+/// the wall. 0.5 m spacing: the support (2 h = 1.2 m) is wider than the wall.
+fn split_basin(
+    left_end: f64,
+    left_level: f64,
+    right_level: Option<f64>,
+    duration_s: f64,
+) -> String {
     let (ncols, nrows) = (20, 6);
     let z: Vec<&str> = (0..nrows * ncols)
         .map(|k| if k % ncols == 10 { "null" } else { "0.0" })
@@ -22,7 +27,7 @@ fn split_basin(left_level: f64, right_level: Option<f64>, duration_s: f64) -> St
         r#"{{ "version": 1, "dimensions": 2, "duration_s": {duration_s},
         "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": 1, "ncols": {ncols}, "nrows": {nrows}, "z": [{}] }} }},
         "manning": 0.0,
-        "initial_water": [ {{ "box": [0, 0, 10, 6], "level": {left_level} }}{right} ],
+        "initial_water": [ {{ "box": [0, 0, {left_end}, 6], "level": {left_level} }}{right} ],
         "output": {{ "interval_s": 1.0 }},
         "numerics": {{ "particle_spacing_m": 0.5 }} }}"#,
         z.join(",")
@@ -44,7 +49,7 @@ fn census(sim: &Simulation) -> (usize, usize, f64) {
 fn two_lakes_either_side_of_a_thin_wall_stay_at_rest() {
     // Before the walls hid what is behind them, the two lakes pushed on each other through the
     // wall: 0.5 m/s within 10 s, and each side's level off by tens of centimetres.
-    let p = prepared(&split_basin(1.0, Some(0.3), 10.0));
+    let p = prepared(&split_basin(10.0, 1.0, Some(0.3), 10.0));
     let pool = pool(2);
     let mut sim = Simulation::from_scenario(&p, &pool).unwrap();
     let (west0, east0, _) = census(&sim);
@@ -79,7 +84,7 @@ fn a_dry_basin_behind_a_thin_wall_reads_dry() {
     // Before, the ghosts of the water west of the wall, mirrored across it, landed east of it
     // and were read as water: 0.50 m east of the wall in the gauges and the maximum-depth grid
     // (1.0 m at a 1 m spacing), with no particle there.
-    let p = prepared(&split_basin(1.0, None, 5.0));
+    let p = prepared(&split_basin(10.0, 1.0, None, 5.0));
     let out = run(&p, &pool(2), &mut NoObserver).unwrap();
     let (depth, arrival, speed) = (&out.max_depth, &out.arrival_time, &out.max_velocity);
     for row in 0..depth.nrows {
@@ -96,4 +101,42 @@ fn a_dry_basin_behind_a_thin_wall_reads_dry() {
         );
     }
     assert!(out.summary.particles_final > 0);
+}
+
+#[test]
+fn a_bore_against_a_thin_wall_stays_on_its_side() {
+    // A dam break (1 m deep, x < 4 m) onto the dry bed west of the wall: the bore hits the
+    // wall at about 2 s, runs up it and falls back. Its thin, fast sheets carry wide supports
+    // (h grows as the water thins), so their kernels and their ghosts reach far across.
+    let p = prepared(&split_basin(4.0, 1.0, None, 6.0));
+    let pool = pool(2);
+    let mut sim = Simulation::from_scenario(&p, &pool).unwrap();
+    let volume = sim.volume_m3();
+    assert_eq!(depth_at(&sim, 6.0, 3.0), 0.0, "dry ahead of the dam");
+    for k in 1..=24 {
+        sim.advance_to(0.25 * k as f64, &pool).unwrap();
+        let (_, east, _) = census(&sim);
+        assert_eq!(east, 0, "particles east of the wall at {} s", sim.time_s());
+        assert_eq!(
+            depth_at(&sim, 11.25, 3.0),
+            0.0,
+            "east of the wall at {} s",
+            sim.time_s()
+        );
+    }
+    assert!((sim.volume_m3() - volume).abs() <= 1e-12 * volume);
+    let (_, _, fastest) = census(&sim);
+    assert!(fastest.is_finite());
+    let out = run(&p, &pool, &mut NoObserver).unwrap();
+    for row in 0..out.max_depth.nrows {
+        // The bore reached the wall.
+        assert!(
+            out.max_depth.at(9, row) > 0.1,
+            "row {row}: {}",
+            out.max_depth.at(9, row)
+        );
+        for col in 11..out.max_depth.ncols {
+            assert_eq!(out.max_depth.at(col, row), 0.0, "column {col}, row {row}");
+        }
+    }
 }
