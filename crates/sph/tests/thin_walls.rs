@@ -140,3 +140,60 @@ fn a_bore_against_a_thin_wall_stays_on_its_side() {
         }
     }
 }
+
+#[test]
+fn a_staircase_wall_one_cell_thick_keeps_the_dry_side_dry() {
+    // A diagonal levee drawn on the grid: in each row r (from the south) of a 20 x 20 m basin
+    // of 1 m cells, the cells at columns r and r + 1 are NODATA. A lake fills the north-west
+    // side up to the wall; the south-east side is dry. Before, the kernels reaching across
+    // the steps read 66 of its 171 cells wet (0.90 m at most; at 1 m spacing 126 cells,
+    // 2.8 m).
+    let n = 20usize;
+    let z: Vec<&str> = (0..n * n)
+        .map(|k| {
+            let (row_from_south, col) = (n - 1 - k / n, k % n);
+            if col == row_from_south || col == row_from_south + 1 {
+                "null"
+            } else {
+                "0.0"
+            }
+        })
+        .collect();
+    // The lake's outline follows the steps: x < r in row r.
+    let mut outline = vec!["[0, 1]".to_string()];
+    for r in 1..n {
+        outline.push(format!("[{r}, {r}]"));
+        outline.push(format!("[{r}, {}]", r + 1));
+    }
+    outline.push(format!("[0, {n}]"));
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": 10,
+        "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": 1, "ncols": {n}, "nrows": {n}, "z": [{}] }} }},
+        "manning": 0.0,
+        "initial_water": [ {{ "polygon": [{}], "level": 1.0 }} ],
+        "output": {{ "interval_s": 1.0 }},
+        "numerics": {{ "particle_spacing_m": 0.5 }} }}"#,
+        z.join(","),
+        outline.join(",")
+    );
+    let p = prepared(&json);
+    let wet_depth = p.scenario.output.wet_depth_m();
+    let out = run(&p, &pool(2), &mut NoObserver).unwrap();
+    let (depth, arrival) = (&out.max_depth, &out.arrival_time);
+    let (mut dry_side, mut lake_side) = (0, 0);
+    for row in 0..n {
+        for col in 0..n {
+            if col > row + 1 {
+                dry_side += 1;
+                let d = depth.at(col, row);
+                assert!(d < wet_depth, "cell ({col}, {row}) reads {d} m");
+                assert!(arrival.at(col, row).is_nan());
+            } else if col < row {
+                lake_side += 1;
+                assert!(depth.at(col, row) > 0.9, "lake cell ({col}, {row})");
+            }
+        }
+    }
+    assert_eq!((dry_side, lake_side), (171, 190));
+    assert_eq!(out.summary.particles_lost, 0);
+}
