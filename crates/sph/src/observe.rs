@@ -517,7 +517,15 @@ impl ExtentGrids {
                     // W(r, h) = W(r / h, 1) / h^D: no division per cell.
                     let inv_h = 1.0 / h;
                     let inv_hd = inv_h * inv_h;
-                    let (mass_w, volume_w) = (mass * sigma * inv_hd, volume * sigma * inv_hd);
+                    let kernel = RowKernel {
+                        x_first: 0.0,
+                        cs,
+                        dy2: 0.0,
+                        inv_h,
+                        mass_w: mass * sigma * inv_hd,
+                        volume_w: volume * sigma * inv_hd,
+                        velocity: (vx, vy),
+                    };
                     // Where a wall may stand between the point and a cell (see
                     // `Simulation::reaches`), cell by cell; a ghost is seen only on its walls'
                     // fluid side, which each row's cells are masked to.
@@ -538,20 +546,16 @@ impl ExtentGrids {
                                     continue;
                                 }
                                 let first = (k - first_row) * ncols + c;
-                                sums.part(first..first + 1).add_row::<SHAPE>(
-                                    cx - x,
-                                    cs,
-                                    (cy - y) * (cy - y),
-                                    inv_h,
-                                    mass_w,
-                                    volume_w,
-                                    (vx, vy),
-                                );
+                                sums.part(first..first + 1).add_row::<SHAPE>(RowKernel {
+                                    x_first: cx - x,
+                                    dy2: (cy - y) * (cy - y),
+                                    ..kernel
+                                });
                             }
                         }
                         continue;
                     }
-                    let seen_from = ghost.then(|| sim.ghost_seen_from(j));
+                    let mirror = ghost.then(|| sim.ghost_mirror_of(j));
                     for k in r0..=r1 {
                         let dy = gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y;
                         // A narrow support takes its box's whole row (the cells beyond the
@@ -572,35 +576,17 @@ impl ExtentGrids {
                         let (first, len) = ((k - first_row) * ncols + a, b + 1 - a);
                         let x_first = gx0 + (a as f64 + 0.5) * cs - x;
                         let row = sums.part(first..first + len);
-                        if let Some(planes) = seen_from {
-                            let cy = y + dy;
-                            let seen = |c: usize| {
-                                let cx = x + x_first + c as f64 * cs;
-                                planes.iter().all(|&[pa, pb, pc]| {
-                                    pa * cx + pb * cy + pc >= -crate::walls::SIDE_TOLERANCE_M
-                                })
-                            };
-                            row.add_row_where::<SHAPE>(
-                                x_first,
-                                cs,
-                                dy * dy,
-                                inv_h,
-                                mass_w,
-                                volume_w,
-                                (vx, vy),
-                                seen,
-                            );
-                            continue;
-                        }
-                        row.add_row::<SHAPE>(
+                        let kernel = RowKernel {
                             x_first,
-                            cs,
-                            dy * dy,
-                            inv_h,
-                            mass_w,
-                            volume_w,
-                            (vx, vy),
-                        );
+                            dy2: dy * dy,
+                            ..kernel
+                        };
+                        match mirror {
+                            Some(mirror) => row.add_row_where::<SHAPE>(kernel, |c| {
+                                mirror.seen_from(x + x_first + c as f64 * cs, y + dy)
+                            }),
+                            None => row.add_row::<SHAPE>(kernel),
+                        }
                     }
                 }
                 if k_lo > k_hi {
@@ -640,15 +626,15 @@ impl ExtentGrids {
             let inv_h = 1.0 / h;
             let (mass_w, volume_w) = (mass * sigma * inv_h, volume * sigma * inv_h);
             let x_first = gx0 + (a as f64 + 0.5) * cs - x;
-            sums.part(a..b + 1).add_row::<SHAPE>(
+            sums.part(a..b + 1).add_row::<SHAPE>(RowKernel {
                 x_first,
                 cs,
-                0.0,
+                dy2: 0.0,
                 inv_h,
                 mass_w,
                 volume_w,
-                sim.velocity_of(j),
-            );
+                velocity: sim.velocity_of(j),
+            });
         }
         if c_lo > c_hi {
             return;
@@ -666,6 +652,20 @@ impl ExtentGrids {
             sim.t,
         );
     }
+}
+
+/// One point's kernel along a row of cells: the first cell's centre `x_first` from the point
+/// along x, the cells `cs` apart, all `dy2` (squared) across; the point's 1 / h, its mass and
+/// volume times σ / h^D, and its velocity.
+#[derive(Debug, Clone, Copy)]
+struct RowKernel {
+    x_first: f64,
+    cs: f64,
+    dy2: f64,
+    inv_h: f64,
+    mass_w: f64,
+    volume_w: f64,
+    velocity: (f64, f64),
 }
 
 /// A run of consecutive cells' kernel sums: Σ m W, Σ V W, Σ V W vx, Σ V W vy.
@@ -707,22 +707,27 @@ impl<'a> CellSums<'a> {
         }
     }
 
-    /// Add one point's kernel to these cells, the first `x_first` from it along x, all `dy2`
-    /// (squared) across; `mass_w` and `volume_w` are its mass and volume times σ / h^D, and
-    /// the kernel's shape is `SHAPE` (a [`crate::kernel`] code), fixed at compile time: the
-    /// loop over the cells reads no shape (the cubic spline's is the loop it always was).
+    /// Add one point's kernel to these cells (see [`RowKernel`]), the kernel's shape `SHAPE` (a
+    /// [`crate::kernel`] code) fixed at compile time: the loop over the cells reads no shape
+    /// (the cubic spline's is the loop it always was).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn add_row<const SHAPE: u8>(
-        self,
-        x_first: f64,
-        cs: f64,
-        dy2: f64,
-        inv_h: f64,
-        mass_w: f64,
-        volume_w: f64,
-        (vx, vy): (f64, f64),
-    ) {
+    fn add_row<const SHAPE: u8>(self, kernel: RowKernel) {
+        self.add_row_where::<SHAPE>(kernel, |_| true);
+    }
+
+    /// As [`Self::add_row`], for the cells `keep` (by index in the row) holds for only (a
+    /// ghost seen from one side of its wall); with a `keep` that always holds, the same loop.
+    #[inline(always)]
+    fn add_row_where<const SHAPE: u8>(self, kernel: RowKernel, keep: impl Fn(usize) -> bool) {
+        let RowKernel {
+            x_first,
+            cs,
+            dy2,
+            inv_h,
+            mass_w,
+            volume_w,
+            velocity: (vx, vy),
+        } = kernel;
         let len = self.mass.len();
         let (m, v) = (self.mass, &mut self.volume[..len]);
         let (mx, my) = (&mut self.volume_vx[..len], &mut self.volume_vy[..len]);
@@ -733,42 +738,12 @@ impl<'a> CellSums<'a> {
             let dx = x_first + (c as i32) as f64 * cs;
             let q = (dx * dx + dy2).sqrt() * inv_h;
             // Zero beyond the support (q >= 2): the chord's end cells may be.
-            let f = unit_w_of::<SHAPE>(q);
+            let f = if keep(c) { unit_w_of::<SHAPE>(q) } else { 0.0 };
             let vw = volume_w * f;
             m[c] += mass_w * f;
             v[c] += vw;
             mx[c] += vw * vx;
             my[c] += vw * vy;
-        }
-    }
-
-    /// As [`Self::add_row`], for the cells `keep` (by index in the row) holds for only.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn add_row_where<const SHAPE: u8>(
-        self,
-        x_first: f64,
-        cs: f64,
-        dy2: f64,
-        inv_h: f64,
-        mass_w: f64,
-        volume_w: f64,
-        (vx, vy): (f64, f64),
-        keep: impl Fn(usize) -> bool,
-    ) {
-        let len = self.mass.len();
-        for c in 0..len {
-            if !keep(c) {
-                continue;
-            }
-            let dx = x_first + (c as i32) as f64 * cs;
-            let q = (dx * dx + dy2).sqrt() * inv_h;
-            let f = unit_w_of::<SHAPE>(q);
-            let vw = volume_w * f;
-            self.mass[c] += mass_w * f;
-            self.volume[c] += vw;
-            self.volume_vx[c] += vw * vx;
-            self.volume_vy[c] += vw * vy;
         }
     }
 

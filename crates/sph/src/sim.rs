@@ -1061,10 +1061,10 @@ impl Simulation {
         self.walls.thinnest_m()
     }
 
-    /// The half-planes from which ghost j is seen (see [`Mirror::seen_from`]).
+    /// The mirror that made ghost j (see [`Mirror::seen_from`]).
     #[inline]
-    pub(crate) fn ghost_seen_from(&self, j: usize) -> [[f64; 3]; 2] {
-        self.ghost_mirror[j - self.n].seen_from
+    pub(crate) fn ghost_mirror_of(&self, j: usize) -> &Mirror {
+        &self.ghost_mirror[j - self.n]
     }
 
     /// Whether an edge of the domain may lie within `radius` of (x, y).

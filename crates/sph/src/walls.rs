@@ -24,7 +24,7 @@ pub struct Mirror {
 }
 
 /// How far (m) behind a wall's line a point still counts as on its fluid side.
-pub(crate) const SIDE_TOLERANCE_M: f64 = 1e-9;
+const SIDE_TOLERANCE_M: f64 = 1e-9;
 
 fn compose(a: &[f64; 4], b: &[f64; 4]) -> [f64; 4] {
     [
@@ -1167,18 +1167,9 @@ mod tests {
         // of a bin to wider than the domain, so both the binned lookup and the direct scan of
         // the segments answer.
         let (ncols, nrows) = (20usize, 12usize);
-        let values = (0..ncols * nrows)
-            .map(|k| if (k * 7) % 11 == 3 { f64::NAN } else { 1.0 })
-            .collect();
-        let g = Grid {
-            x0: 0.0,
-            y0: 0.0,
-            cell_size: 1.0,
-            ncols,
-            nrows,
-            values,
-        };
-        let w = Walls::of(&Domain::Cells(CellDomain::of(&g)), 1.0, &[]);
+        let w = walls_of_cells(ncols, nrows, |col, row| {
+            ((nrows - 1 - row) * ncols + col) * 7 % 11 == 3
+        });
         let Walls::Plan(p) = &w else { unreachable!() };
         assert!(p.segments.len() > 40, "{}", p.segments.len());
         let (mut binned, mut direct) = (0, 0);
@@ -1227,7 +1218,7 @@ mod tests {
 
     /// Walls on a grid of 1 m cells, `nodata(col, row)` (row 0 the southernmost) outside.
     fn walls_of_cells(ncols: usize, nrows: usize, nodata: impl Fn(usize, usize) -> bool) -> Walls {
-        let mut values = vec![0.0; ncols * nrows];
+        let mut values = vec![1.0; ncols * nrows];
         for row in 0..nrows {
             for col in 0..ncols {
                 if nodata(col, row) {
