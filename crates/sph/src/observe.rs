@@ -583,7 +583,8 @@ impl ExtentGrids {
                         };
                         match mirror {
                             Some(mirror) => row.add_row_where::<SHAPE>(kernel, |c| {
-                                mirror.seen_from(x + x_first + c as f64 * cs, y + dy)
+                                let cx = x + x_first + c as f64 * cs;
+                                mirror.seen_from(cx, y + dy) && !sim.also_imaged(j, cx, y + dy)
                             }),
                             None => row.add_row::<SHAPE>(kernel),
                         }

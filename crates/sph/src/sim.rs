@@ -1041,8 +1041,10 @@ impl Simulation {
         } else if j < n + ghosts {
             // An image's wall need not be near (x, y) for (x, y) to be behind its line.
             let s = self.ghost_source[j - n] as usize;
-            self.ghost_mirror[j - n].seen_from(x, y)
+            let mirror = &self.ghost_mirror[j - n];
+            mirror.seen_from(x, y)
                 && !self.walls.blocks(x, y, self.x[s], self.y[s])
+                && !self.walls.also_imaged(mirror, x, y, self.x[j], self.y[j])
         } else {
             true
         }
@@ -1065,6 +1067,13 @@ impl Simulation {
     #[inline]
     pub(crate) fn ghost_mirror_of(&self, j: usize) -> &Mirror {
         &self.ghost_mirror[j - self.n]
+    }
+
+    /// Whether ghost j's image at (x, y) is left to another wall's (see [`Walls::also_imaged`]).
+    #[inline]
+    pub(crate) fn also_imaged(&self, j: usize, x: f64, y: f64) -> bool {
+        self.walls
+            .also_imaged(&self.ghost_mirror[j - self.n], x, y, self.x[j], self.y[j])
     }
 
     /// Whether an edge of the domain may lie within `radius` of (x, y).

@@ -21,6 +21,9 @@ pub struct Mirror {
     /// than a support, the image lands in the water on the wall's far side, which it must not
     /// reach.
     pub seen_from: [[f64; 3]; 2],
+    /// The wall segment a single image mirrors across (where walls can hide; `u32::MAX`
+    /// otherwise and for a corner's double image).
+    pub wall: u32,
 }
 
 /// How far (m) behind a wall's line a point still counts as on its fluid side.
@@ -50,6 +53,7 @@ impl Mirror {
             t: [2.0 * an * nx, 2.0 * an * ny],
             v: m,
             seen_from: [[nx, ny, -an], [0.0, 0.0, 1.0]],
+            wall: u32::MAX,
         }
     }
 
@@ -64,6 +68,7 @@ impl Mirror {
             ],
             v: compose(&self.v, &first.v),
             seen_from: [first.seen_from[0], self.seen_from[0]],
+            wall: u32::MAX,
         }
     }
 
@@ -529,6 +534,22 @@ impl Walls {
         }
     }
 
+    /// Whether an image of `mirror`'s wall at (gx, gy), seen from (x, y), lies where another
+    /// wall's images fill the kernel too: behind that wall's line with its foot on it, while
+    /// (x, y) is on that wall's fluid side. Where two walls meet at a reflex corner, a point
+    /// in front of both would otherwise count the block's corner twice. The wall nearer the
+    /// point fills it (on a tie, the one listed first): one wall's images, one lattice, over
+    /// the whole corner (a seam between the two walls' images inside it, on the corner's
+    /// bisector, left a lake at rest moving at 0.4 m/s).
+    pub fn also_imaged(&self, mirror: &Mirror, x: f64, y: f64, gx: f64, gy: f64) -> bool {
+        match self {
+            Walls::Plan(w) if w.hides && mirror.wall != u32::MAX => {
+                w.also_imaged(mirror.wall as usize, x, y, gx, gy)
+            }
+            _ => false,
+        }
+    }
+
     /// Whether no part of the edge lies within `dist` of (x, y) (false when the walls cannot
     /// tell).
     pub fn far_from_walls(&self, x: f64, y: f64, dist: f64) -> bool {
@@ -697,6 +718,9 @@ impl PlanWalls {
         for &k in &walls[..n_walls] {
             let s = &self.segments[k];
             out[n] = Mirror::across(s.normal, s.a);
+            if self.hides {
+                out[n].wall = k as u32;
+            }
             n += 1;
         }
         // Corners: the ghost of the ghost for every pair of walls that are not parallel.
@@ -745,6 +769,31 @@ impl PlanWalls {
             hidden
         };
         hides((xa, ya), (xb, yb)) || hides((xb, yb), (xa, ya))
+    }
+
+    fn also_imaged(&self, wall: usize, x: f64, y: f64, gx: f64, gy: f64) -> bool {
+        let reach = ((gx - x) * (gx - x) + (gy - y) * (gy - y)).sqrt();
+        let mine = &self.segments[wall];
+        let mut found = false;
+        let (mine_d, _) = mine.project(x, y);
+        self.for_each_segment_near(gx - reach, gy - reach, gx + reach, gy + reach, |k| {
+            if found || k == wall {
+                return;
+            }
+            let s = &self.segments[k];
+            let cross = s.normal[0] * mine.normal[1] - s.normal[1] * mine.normal[0];
+            if s.rule != EdgeRule::Wall || cross.abs() < 1e-9 {
+                return;
+            }
+            let (d, _) = s.project(x, y);
+            let (dg, fg) = s.project(gx, gy);
+            let tol = 1e-9 / s.length().max(1e-300);
+            found = d >= -SIDE_TOLERANCE_M
+                && dg < -SIDE_TOLERANCE_M
+                && (-tol..=1.0 + tol).contains(&fg)
+                && (d < mine_d - 1e-12 || (d <= mine_d + 1e-12 && k < wall));
+        });
+        found
     }
 
     /// Whether no wall segment lies within `dist` of (x, y), by the clearance map (false when

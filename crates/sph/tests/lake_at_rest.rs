@@ -196,3 +196,43 @@ fn initial_settling_can_be_cancelled() {
     assert_eq!(out.summary.simulated_s, 0.0);
     assert!(out.gauges.iter().all(|g| g.samples.len() == 1));
 }
+
+/// A 20 x 20 m flat basin of 1 m cells with NODATA where `outside(col, row from the south)`, a
+/// lake at 1 m everywhere else: the fastest particle over 60 s.
+fn lake_round_nodata(outside: impl Fn(usize, usize) -> bool) -> f64 {
+    let n = 20usize;
+    let z: Vec<&str> = (0..n * n)
+        .map(|k| {
+            if outside(k % n, n - 1 - k / n) {
+                "null"
+            } else {
+                "0.0"
+            }
+        })
+        .collect();
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": 60,
+        "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": 1, "ncols": {n}, "nrows": {n}, "z": [{}] }} }},
+        "manning": 0.0,
+        "initial_water": [ {{ "box": [0, 0, 20, 20], "level": 1.0 }} ],
+        "numerics": {{ "particle_spacing_m": 0.5 }} }}"#,
+        z.join(",")
+    );
+    let (vmax, _, sim) = watch(&json, 60.0, 12, 1.0);
+    assert_eq!(sim.particles_outside(), 0);
+    vmax
+}
+
+/// Where two walls meet at a reflex corner of the domain (a NODATA block's corner), a particle
+/// in front of both walls sees both walls' mirror images over the block's corner. Counted
+/// twice, they pushed the water off every corner: 0.22 m/s within 10 s round an island or in
+/// an L-shaped basin (0.11 m/s once each image was seen only from its wall's side). Filled by
+/// the nearer wall's images, the lake is at rest to round-off (measured 8.9e-13 and 3.8e-13
+/// m/s).
+#[test]
+fn lake_at_rest_round_a_nodata_island_and_in_an_l_shaped_basin() {
+    let island = lake_round_nodata(|col, row| (8..12).contains(&col) && (8..12).contains(&row));
+    assert!(island < 1e-9, "round the island: {island} m/s");
+    let ell = lake_round_nodata(|col, row| col < 10 && row < 10);
+    assert!(ell < 1e-9, "in the L: {ell} m/s");
+}
