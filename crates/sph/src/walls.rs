@@ -4,6 +4,11 @@
 //! (position reflected across the wall, normal velocity reversed, mass, density and smoothing
 //! length copied; near a convex corner also the ghost of both walls). And no particle may end a
 //! step outside the domain: a step that crosses a wall is reflected at it.
+//!
+//! In a domain with NODATA cells the walls also say what a kernel must not reach: the water
+//! behind a wall thinner than a support, a ghost from behind its wall's line, and at a reflex
+//! corner the farther wall's ghosts where the nearer wall's fill the block's corner
+//! ([`Walls::blocks`], [`Mirror::seen_from`], [`Walls::also_imaged`]).
 
 use floodsph_scenario::{Bed, Grid};
 
