@@ -313,9 +313,10 @@ fn dam_break_over_a_bed_step() {
 
 /// The energy, frictionless and closed, must not rise.
 #[test]
-#[ignore = "reached: the energy rises 0.90 of the peak kinetic energy, as particles cross the 1 cm ramp \
+#[ignore = "reached (session 25): the energy rises 0.90 of the peak kinetic energy, as particles cross the 1 cm ramp \
             within one step (their vertical kinetic energy m (v.grad b)^2/2 with slope 20); without that \
-            term 2.7e-3, and the net change at 6 s is +2.3e-3 of the peak kinetic energy"]
+            term 2.4e-3, and the net change at 6 s is +2.0e-3 of the peak kinetic energy (2.7e-3 and +2.3e-3 \
+            when the test was written)"]
 fn dam_break_over_a_bed_step_energy() {
     let w = dam_break_over_a_step();
     assert_energy(&w, "dam break over a step");
@@ -706,8 +707,9 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 /// place of the wall at x = 0 the swing is the same (BENCHMARKS.md, session 20): what made
 /// session 19's bank basin swing once its stage held is this, not the edge.
 #[test]
-#[ignore = "reached (session 21, h from the smoothing density): the swing goes from 0.9-7.4 cm over 0-300 s to \
-            2.3-7.0 cm over 600-900 s, growing at four gauges of five (1.0 -> 7.0 cm at the first); with h from the \
+#[ignore = "reached (session 25): the swing goes from 0.9-10.4 cm over 0-300 s to 1.6-4.0 cm over 600-900 s, \
+            growing at three gauges of five (0.9 -> 1.6 cm at the first); session 21 (h from the smoothing density): \
+            0.9-7.4 cm to 2.3-7.0 cm, growing at four gauges of five (1.0 -> 7.0 cm at the first); with h from the \
             mass density (session 20) 1.0-1.9 cm to 0.6-13.3 cm, a shoreline particle at 0.6 m/s. The growth is chaotic \
             (other hump heights: BENCHMARKS.md, session 21); the 1.2 m lake meets it (1.2-1.3 cm to 0.8-1.1 cm). \
             With the Wendland C2 kernel at 2.4 both grow (0.8 m: 10 cm by 200-300 s; 1.2 m: 5-7 cm by \
@@ -1025,7 +1027,7 @@ fn single_cell_wide_channel() {
 
 /// The front in the narrow channel runs at least 80 % of Ritter's distance.
 #[test]
-#[ignore = "reached: 71 % of Ritter's distance at 5 s (35.9 m vs 42.2 m), 10 cm spacing, 10 across"]
+#[ignore = "reached (session 25): 77 % of Ritter's distance at 5 s (36.97 m vs 42.15 m; 71 %, 35.9 m, when the test was written at d51c2de), 10 cm spacing, 10 across"]
 fn single_cell_wide_channel_front() {
     let (_, _, tip, exact) = single_cell_channel();
     assert!(tip > 20.0 + 0.8 * (exact - 20.0), "front {tip}");

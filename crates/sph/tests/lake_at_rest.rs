@@ -132,10 +132,11 @@ fn lake_at_rest_next_to_a_step_1d() {
     assert!(energy_change <= 1e-3, "energy rose by {energy_change} J");
 }
 
-/// At 2.5 mm the 1 mm ramp is less than a spacing wide and the lake is not stable: its energy
-/// grows settled or not.
+/// At 2.5 mm the 1 mm ramp is less than a spacing wide. Settled for 8 s the lake holds:
+/// max |v| 1.9e-5 m/s and its energy falling by 0.14 J over 10 s (measured at cf19bea and
+/// since; when the test was written it reached 2.4e-2 m/s and rose by 7.1 J, and it stayed
+/// ignored after it had come within its bounds).
 #[test]
-#[ignore = "reached: max |v| 2.4e-2 m/s at 2.5 mm spacing settled for 8 s, its energy rising 7.1 J in 10 s (4.0e-2 and +4.4 J unsettled); 5 mm and 1 cm settle to 7e-7 and 1.2e-6 m/s"]
 fn lake_at_rest_next_to_a_step_1d_at_2_5_mm() {
     let (vmax, energy_change) = lake_next_to_a_step(0.0025, Some(8.0));
     assert!(vmax <= 1e-3, "max |v| {vmax}");

@@ -265,8 +265,11 @@ fn level_edge_fills_and_drains_a_basin_in_2d() {
 }
 
 /// The same with the cubic spline at its default ratio, where the edge keeps its columns.
+/// Reached (cf19bea and since): the level next to the edge within 4.4 cm of the stage, the far
+/// end -0.70 cm and +0.72 cm once held, 823 m3 in and 700 m3 out. It was ignored until session
+/// 25 with session 19's figures (6.0 cm, -0.35 and +0.78 cm; 8.6 cm, +2.0 and +1.6 cm in
+/// session 16, when the columns behind water that is not in lanes let it churn).
 #[test]
-#[ignore = "reached (session 19, since the buffer's mass grows where the water moves in): the level next to the edge within 6.0 cm of the stage (bar 5 cm), the far end -0.35 cm and +0.78 cm once held (bar 1 cm), and 871 m3 in and 746 m3 out; before (session 16) 8.6 cm, +2.0 and +1.6 cm, 1,496 m3 in and 1,380 out for a net 500 in and 400 out: the columns behind water that is not in lanes let it churn; the Wendland kernel and the trail meet the bars (level_edge_fills_and_drains_a_basin_in_2d)"]
 fn level_edge_fills_and_drains_a_basin_in_2d_with_the_cubic_spline() {
     basin_in_2d(r#""particle_spacing_m":1"#);
 }
