@@ -16,11 +16,11 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
     let one_d = sim.params.dim == 1;
     let (mut depth_mass, mut shepard, mut mom_x, mut mom_y) = (0.0, 0.0, 0.0, 0.0);
     let mut sides = LatticeSides::NONE;
-    let can_hide = sim.can_hide();
+    let can_hide = sim.walls.can_hide();
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, sim.walls_within(x, y, r))) {
+        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, !sim.walls.far_from_walls(x, y, r))) {
             let w = kernel.w(r, h);
             let volume = sim.mass[j] / sim.density[j];
             let (vx, vy) = sim.velocity_of(j);
@@ -162,11 +162,11 @@ const MAX_LINE_SAMPLES: usize = 200_000;
 fn depth_and_unit_discharge(sim: &Simulation, x: f64, y: f64) -> (f64, f64, f64) {
     let kernel = sim.kernel();
     let (mut depth_mass, mut qx, mut qy) = (0.0, 0.0, 0.0);
-    let can_hide = sim.can_hide();
+    let can_hide = sim.walls.can_hide();
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, sim.walls_within(x, y, r))) {
+        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, !sim.walls.far_from_walls(x, y, r))) {
             let mw = sim.mass[j] * kernel.w(r, h);
             let (vx, vy) = sim.velocity_of(j);
             depth_mass += mw;
@@ -480,9 +480,9 @@ impl ExtentGrids {
         let dpd = sim.params.density_per_depth;
         let chunk = band_rows * ncols;
         let (start_ref, listed_ref) = (&start, &listed);
-        let can_hide = sim.can_hide();
+        let can_hide = sim.walls.can_hide();
         let ghosts = sim.n..sim.n + sim.ghost_source.len();
-        let thinnest = sim.thinnest_wall_m();
+        let thinnest = sim.walls.thinnest_m();
         self.sums
             .par_chunks_mut(4 * chunk)
             .zip(self.max_depth.values.par_chunks_mut(chunk))
@@ -526,36 +526,12 @@ impl ExtentGrids {
                         volume_w: volume * sigma * inv_hd,
                         velocity: (vx, vy),
                     };
-                    // Where a wall may stand between the point and a cell (see
-                    // `Simulation::reaches`), cell by cell; a ghost is seen only on its walls'
-                    // fluid side, which each row's cells are masked to.
-                    let ghost = can_hide && ghosts.contains(&j);
-                    let check_walls = can_hide
-                        && if ghost {
-                            let s = sim.ghost_source[j - sim.n] as usize;
-                            r_max + crate::sim::norm(sim.x[s] - x, sim.y[s] - y) > thinnest
-                        } else {
-                            r_max > thinnest && sim.walls_within(x, y, r_max)
-                        };
-                    if check_walls {
-                        for k in r0..=r1 {
-                            let cy = gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs;
-                            for c in c0..=c1 {
-                                let cx = gx0 + (c as f64 + 0.5) * cs;
-                                if !sim.reaches(j, cx, cy, true) {
-                                    continue;
-                                }
-                                let first = (k - first_row) * ncols + c;
-                                sums.part(first..first + 1).add_row::<SHAPE>(RowKernel {
-                                    x_first: cx - x,
-                                    dy2: (cy - y) * (cy - y),
-                                    ..kernel
-                                });
-                            }
-                        }
-                        continue;
-                    }
-                    let mirror = ghost.then(|| sim.ghost_mirror_of(j));
+                    // A point a wall may hide from some of its cells (see
+                    // `Simulation::reaches`): every ghost, and water with a wall thinner than
+                    // its support within reach. Its rows are masked cell by cell.
+                    let masked = can_hide
+                        && (ghosts.contains(&j)
+                            || (r_max > thinnest && !sim.walls.far_from_walls(x, y, r_max)));
                     for k in r0..=r1 {
                         let dy = gy0 + ((nrows - 1 - k) as f64 + 0.5) * cs - y;
                         // A narrow support takes its box's whole row (the cells beyond the
@@ -581,12 +557,12 @@ impl ExtentGrids {
                             dy2: dy * dy,
                             ..kernel
                         };
-                        match mirror {
-                            Some(mirror) => row.add_row_where::<SHAPE>(kernel, |c| {
-                                let cx = x + x_first + c as f64 * cs;
-                                mirror.seen_from(cx, y + dy) && !sim.also_imaged(j, cx, y + dy)
-                            }),
-                            None => row.add_row::<SHAPE>(kernel),
+                        if masked {
+                            row.add_row_where::<SHAPE>(kernel, |c| {
+                                sim.reaches(j, x + x_first + c as f64 * cs, y + dy, true)
+                            });
+                        } else {
+                            row.add_row::<SHAPE>(kernel);
                         }
                     }
                 }
@@ -716,8 +692,8 @@ impl<'a> CellSums<'a> {
         self.add_row_where::<SHAPE>(kernel, |_| true);
     }
 
-    /// As [`Self::add_row`], for the cells `keep` (by index in the row) holds for only (a
-    /// ghost seen from one side of its wall); with a `keep` that always holds, the same loop.
+    /// As [`Self::add_row`], for the cells `keep` (by index in the row) holds for only (those
+    /// a point reaches past the walls); with a `keep` that always holds, the same loop.
     #[inline(always)]
     fn add_row_where<const SHAPE: u8>(self, kernel: RowKernel, keep: impl Fn(usize) -> bool) {
         let RowKernel {

@@ -87,7 +87,7 @@ pub struct Simulation {
     pub(crate) bed: BedSurface,
     manning: ManningField,
     pub(crate) domain: Domain,
-    walls: Walls,
+    pub(crate) walls: Walls,
     /// The open boundaries and their volume books.
     pub(crate) open: OpenBoundaries,
     /// Stage of each level boundary at the time the forces are evaluated (NaN for others).
@@ -1050,48 +1050,17 @@ impl Simulation {
         }
     }
 
-    /// Whether a point's kernel can be hidden from (x, y) at all (see [`Self::reaches`]): only
-    /// in a domain whose edge can stand between two of its points.
-    #[inline]
-    pub(crate) fn can_hide(&self) -> bool {
-        self.walls.can_hide()
-    }
-
-    /// Within this distance no wall stands between two points (see [`Walls::thinnest_m`]).
-    #[inline]
-    pub(crate) fn thinnest_wall_m(&self) -> f64 {
-        self.walls.thinnest_m()
-    }
-
-    /// The mirror that made ghost j (see [`Mirror::seen_from`]).
-    #[inline]
-    pub(crate) fn ghost_mirror_of(&self, j: usize) -> &Mirror {
-        &self.ghost_mirror[j - self.n]
-    }
-
-    /// Whether ghost j's image at (x, y) is left to another wall's (see [`Walls::also_imaged`]).
-    #[inline]
-    pub(crate) fn also_imaged(&self, j: usize, x: f64, y: f64) -> bool {
-        self.walls
-            .also_imaged(&self.ghost_mirror[j - self.n], x, y, self.x[j], self.y[j])
-    }
-
-    /// Whether an edge of the domain may lie within `radius` of (x, y).
-    #[inline]
-    pub(crate) fn walls_within(&self, x: f64, y: f64, radius: f64) -> bool {
-        !self.walls.far_from_walls(x, y, radius)
-    }
-
     /// Drop from the lists the pairs that a wall stands between (see [`Self::reaches`]), in a
     /// domain that can hide. A pair of particles is tested alike from either end, so its two
     /// entries go together and the forces stay opposite.
     #[inline(never)]
     fn hide_pairs_behind_walls(&mut self) {
-        if !self.can_hide() {
+        if !self.walls.can_hide() {
             return;
         }
         let n = self.n;
-        let thinnest = self.thinnest_wall_m();
+        let thinnest = self.walls.thinnest_m();
+        let ghosts = n..n + self.ghost_source.len();
         let mut lists = std::mem::take(&mut self.lists);
         let sim = &*self;
         lists
@@ -1102,15 +1071,19 @@ impl Simulation {
                 for k in 0..CHUNK.min(n - c * CHUNK) {
                     let i = c * CHUNK + k;
                     let (xi, yi) = (sim.x[i], sim.y[i]);
-                    let farthest2 = block.of(k).iter().fold(0.0, |a: f64, &j| {
-                        let j = j as usize;
-                        let (dx, dy) = (sim.x[j] - xi, sim.y[j] - yi);
-                        a.max(dx * dx + dy * dy)
-                    });
+                    // The farthest entry, and whether any is a ghost, in one pass.
+                    let (farthest2, any_ghost) =
+                        block
+                            .of(k)
+                            .iter()
+                            .fold((0.0f64, false), |(far, ghost), &j| {
+                                let j = j as usize;
+                                let (dx, dy) = (sim.x[j] - xi, sim.y[j] - yi);
+                                (far.max(dx * dx + dy * dy), ghost || ghosts.contains(&j))
+                            });
                     let farthest = farthest2.sqrt();
-                    let near = farthest > thinnest && sim.walls_within(xi, yi, farthest);
-                    let ghosts = n..n + sim.ghost_source.len();
-                    if near || block.of(k).iter().any(|&j| ghosts.contains(&(j as usize))) {
+                    let near = farthest > thinnest && !sim.walls.far_from_walls(xi, yi, farthest);
+                    if near || any_ghost {
                         block.retain(k, |j| sim.reaches(j as usize, xi, yi, near));
                     }
                 }

@@ -26,9 +26,9 @@ pub struct Mirror {
     /// than a support, the image lands in the water on the wall's far side, which it must not
     /// reach.
     pub seen_from: [[f64; 3]; 2],
-    /// The wall segment a single image mirrors across (where walls can hide; `u32::MAX`
-    /// otherwise and for a corner's double image).
-    pub wall: u32,
+    /// The wall segment a single image mirrors across, where walls can hide (none otherwise,
+    /// and for a corner's double image).
+    pub wall: Option<u32>,
 }
 
 /// How far (m) behind a wall's line a point still counts as on its fluid side.
@@ -58,7 +58,7 @@ impl Mirror {
             t: [2.0 * an * nx, 2.0 * an * ny],
             v: m,
             seen_from: [[nx, ny, -an], [0.0, 0.0, 1.0]],
-            wall: u32::MAX,
+            wall: None,
         }
     }
 
@@ -73,7 +73,7 @@ impl Mirror {
             ],
             v: compose(&self.v, &first.v),
             seen_from: [first.seen_from[0], self.seen_from[0]],
-            wall: u32::MAX,
+            wall: None,
         }
     }
 
@@ -296,6 +296,13 @@ impl CellDomain {
     pub fn geometry(&self) -> &Grid {
         &self.geometry
     }
+
+    /// Whether some cell of the grid is outside the domain (NODATA).
+    pub fn has_outside(&self) -> bool {
+        let g = &self.geometry;
+        let inside: usize = self.inside.iter().map(|w| w.count_ones() as usize).sum();
+        inside < g.ncols * g.nrows
+    }
 }
 
 impl Domain {
@@ -456,17 +463,7 @@ impl Walls {
             Domain::Cells(cells) => cells.geometry().cell_size,
             _ => f64::INFINITY,
         };
-        let hides = match domain {
-            Domain::Cells(cells) => {
-                cells
-                    .inside
-                    .iter()
-                    .map(|w| w.count_ones() as usize)
-                    .sum::<usize>()
-                    < cells.geometry.ncols * cells.geometry.nrows
-            }
-            _ => false,
-        };
+        let hides = matches!(domain, Domain::Cells(cells) if cells.has_outside());
         let segments = split_open(segments, open, piece);
         let thickness_m: Vec<f64> = match domain {
             Domain::Cells(cells) if hides => {
@@ -548,9 +545,9 @@ impl Walls {
     /// bisector, left a lake at rest moving at 0.4 m/s).
     pub fn also_imaged(&self, mirror: &Mirror, x: f64, y: f64, gx: f64, gy: f64) -> bool {
         match self {
-            Walls::Plan(w) if w.hides && mirror.wall != u32::MAX => {
-                w.also_imaged(mirror.wall as usize, x, y, gx, gy)
-            }
+            Walls::Plan(w) if w.hides => mirror
+                .wall
+                .is_some_and(|wall| w.also_imaged(wall as usize, x, y, gx, gy)),
             _ => false,
         }
     }
@@ -724,7 +721,7 @@ impl PlanWalls {
             let s = &self.segments[k];
             out[n] = Mirror::across(s.normal, s.a);
             if self.hides {
-                out[n].wall = k as u32;
+                out[n].wall = Some(k as u32);
             }
             n += 1;
         }
