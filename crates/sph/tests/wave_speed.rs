@@ -8,7 +8,7 @@ mod common;
 use common::*;
 
 /// The 1 cm dam break, 100 m long (in 2D a channel 1 m wide), the dam at 50 m.
-fn small_dam_break(dim: u8, dx: f64) -> String {
+fn small_dam_break(dim: u8, dx: f64, kernel: &str) -> String {
     let (extent, upstream, downstream) = if dim == 1 {
         ("[0, 100]", "[0, 50]", "[50, 100]")
     } else {
@@ -20,7 +20,7 @@ fn small_dam_break(dim: u8, dx: f64) -> String {
         "manning": 0,
         "initial_water": [ {{ "box": {upstream}, "depth": 1.0 }},
                            {{ "box": {downstream}, "depth": 0.98 }} ],
-        "numerics": {{ "particle_spacing_m": {dx} }} }}"#
+        "numerics": {{ "particle_spacing_m": {dx}{kernel} }} }}"#
     )
 }
 
@@ -52,8 +52,8 @@ fn fan_point(sim: &floodsph_sph::Simulation, dim: u8) -> f64 {
 }
 
 /// The fan point's speed (m/s, upstream) between 2 s and 6 s over the exact one.
-fn speed_over_exact(dim: u8, dx: f64) -> f64 {
-    let p = prepared(&small_dam_break(dim, dx));
+fn speed_over_exact(dim: u8, dx: f64, kernel: &str) -> f64 {
+    let p = prepared(&small_dam_break(dim, dx, kernel));
     let pool = pool(2);
     let mut sim = floodsph_sph::Simulation::from_scenario(&p, &pool).unwrap();
     sim.advance_to(2.0, &pool).unwrap();
@@ -71,7 +71,7 @@ fn speed_over_exact(dim: u8, dx: f64) -> f64 {
 /// 1D: 0.6 % fast at 0.1 m, 0.4 % at 0.05 m (the cubic spline at h = 1.2 spacings).
 #[test]
 fn a_small_wave_runs_at_the_shallow_water_speed_in_1d() {
-    let ratios = [0.1, 0.05].map(|dx| speed_over_exact(1, dx));
+    let ratios = [0.1, 0.05].map(|dx| speed_over_exact(1, dx, ""));
     for ratio in ratios {
         assert!((ratio - 1.0).abs() < 0.01, "1D: speed / exact {ratios:?}");
     }
@@ -85,7 +85,23 @@ fn a_small_wave_runs_at_the_shallow_water_speed_in_1d() {
             continuum's (the lattice's sums, BENCHMARKS.md session 26); a kernel-gradient \
             correction cut it to 0.5 % but let the energy of Thacker's 2D sloshing rise 2.2 %"]
 fn a_small_wave_runs_at_the_shallow_water_speed_in_2d() {
-    let ratios = [0.1, 0.05].map(|dx| speed_over_exact(2, dx));
+    let ratios = [0.1, 0.05].map(|dx| speed_over_exact(2, dx, ""));
+    for ratio in ratios {
+        assert!((ratio - 1.0).abs() < 0.01, "2D: speed / exact {ratios:?}");
+    }
+}
+
+/// 2D with the Wendland C2 kernel at 2.4 spacings, whose lattice sums are nearer the
+/// continuum's (c² 0.6 % high on the square lattice).
+#[test]
+fn a_small_wave_runs_at_the_shallow_water_speed_in_2d_with_the_wendland_kernel() {
+    let ratios = [0.1, 0.05].map(|dx| {
+        speed_over_exact(
+            2,
+            dx,
+            r#", "kernel": "wendland_c2", "smoothing_ratio": 2.4"#,
+        )
+    });
     for ratio in ratios {
         assert!((ratio - 1.0).abs() < 0.01, "2D: speed / exact {ratios:?}");
     }
