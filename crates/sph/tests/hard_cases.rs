@@ -1032,3 +1032,115 @@ fn single_cell_wide_channel_front() {
     let (_, _, tip, exact) = single_cell_channel();
     assert!(tip > 20.0 + 0.8 * (exact - 20.0), "front {tip}");
 }
+
+/// A 20 x 20 m flat basin of 1 m cells, NODATA in its south-west quarter (an L), 1 m of water
+/// in `water` (a 10 x 10 m block at one end of an arm), dry elsewhere, frictionless: the
+/// water runs along its arm and round the reflex corner at (10, 10) into the other, stepped
+/// to `t_s`.
+fn dam_break_round_an_l(water: [f64; 4], t_s: f64) -> Watched {
+    let n = 20usize;
+    let z: Vec<&str> = (0..n * n)
+        .map(|k| {
+            let (col, row) = (k % n, n - 1 - k / n);
+            if col < 10 && row < 10 {
+                "null"
+            } else {
+                "0.0"
+            }
+        })
+        .collect();
+    let [x0, y0, x1, y1] = water;
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": {t_s},
+        "terrain": {{ "grid": {{ "x0": 0, "y0": 0, "cell_size": 1, "ncols": {n}, "nrows": {n}, "z": [{}] }} }},
+        "manning": 0.0,
+        "initial_water": [ {{ "box": [{x0}, {y0}, {x1}, {y1}], "depth": 1.0 }} ],
+        "numerics": {{ "particle_spacing_m": 0.5 }} }}"#,
+        z.join(",")
+    );
+    let mut w = Watched::new(&json, 2);
+    w.advance_to(t_s);
+    w
+}
+
+/// The volume (m³) of water within a box.
+fn volume_in(w: &Watched, [x0, y0, x1, y1]: [f64; 4]) -> f64 {
+    w.sim
+        .snapshot()
+        .iter()
+        .filter(|p| p.x >= x0 && p.x < x1 && p.y >= y0 && p.y < y1)
+        .map(|p| p.mass)
+        .sum::<f64>()
+        / floodsph_sph::WATER_DENSITY
+}
+
+/// At a reflex corner only the nearer wall's images fill the block's corner; where that wall's
+/// side is dry, the corner stays unfilled for a while. A dam break round the corner from either
+/// arm: the invariants, no particle beyond a wall, the energy, and the two runs (mirror images
+/// across the diagonal) alike at 10 s: the water that has turned the corner, in the far block
+/// of the other arm, within 2 %, and the depths at mirrored points within 1 mm, but next to the
+/// corner on its bisector within 2 cm. Reached (session 26): 32.5 m³ in both; the depths the
+/// same to 1e-5 m; on the bisector 1.0 cm apart at 0.5 m from the corner (0.182 and 0.171 m) and
+/// the same at 5 m.
+#[test]
+fn dam_break_round_a_reflex_corner_from_either_arm() {
+    let (north_west, south_east) = ([0.0, 10.0, 10.0, 20.0], [10.0, 0.0, 20.0, 10.0]);
+    let from_north = dam_break_round_an_l(north_west, 10.0);
+    let from_east = dam_break_round_an_l(south_east, 10.0);
+    let turned = [
+        volume_in(&from_north, south_east),
+        volume_in(&from_east, north_west),
+    ];
+    for (w, case) in [
+        (&from_north, "from the north arm"),
+        (&from_east, "from the east arm"),
+    ] {
+        println!("dam break round an L, {case}: {}", w.summary());
+        assert_eq!(
+            w.sim.particles_outside(),
+            0,
+            "{case}: particles beyond a wall"
+        );
+        assert_energy(w, case);
+    }
+    println!(
+        "turned the corner: {:.3} and {:.3} m³ of 100",
+        turned[0], turned[1]
+    );
+    // The depth at points round the corner and at their mirror images: off the corner's
+    // bisector the same; on it a point is equally near both walls, and the tie goes to the wall
+    // listed first, so each run reads it with a different wall's images.
+    let mut worst_off = 0.0f64;
+    for (x, y) in [(11.0, 13.0), (12.0, 11.0), (15.0, 5.0), (18.0, 12.0)] {
+        let (a, b) = (
+            depth_at(&from_north.sim, x, y),
+            depth_at(&from_east.sim, y, x),
+        );
+        println!("  depth at ({x}, {y}) from the north {a:.5} m, its image from the east {b:.5} m");
+        worst_off = worst_off.max((a - b).abs());
+    }
+    let on = [(10.5, 10.5), (15.0, 15.0)].map(|(x, y)| {
+        let (a, b) = (
+            depth_at(&from_north.sim, x, y),
+            depth_at(&from_east.sim, x, y),
+        );
+        println!("  depth at ({x}, {y}) on the bisector: {a:.5} m and {b:.5} m");
+        (a - b).abs()
+    });
+    assert!(
+        turned[0] > 10.0,
+        "little water turned the corner: {turned:?}"
+    );
+    assert!(
+        (turned[0] - turned[1]).abs() < 0.02 * turned[0],
+        "mirror images differ: {turned:?}"
+    );
+    assert!(
+        worst_off < 1e-3,
+        "mirror images' depths differ by {worst_off} m"
+    );
+    assert!(
+        on[0] < 0.02 && on[1] < 1e-3,
+        "on the bisector: {on:?} m apart"
+    );
+}
