@@ -20,8 +20,15 @@ pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64,
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, !sim.walls.far_from_walls(x, y, r))) {
-            let w = kernel.w(r, h);
+        let share = if r >= 2.0 * h {
+            0.0
+        } else if can_hide {
+            sim.reading_share(j, x, y, !sim.walls.far_from_walls(x, y, r))
+        } else {
+            1.0
+        };
+        if share > 0.0 {
+            let w = kernel.w(r, h) * share;
             let volume = sim.mass[j] / sim.density[j];
             let (vx, vy) = sim.velocity_of(j);
             depth_mass += sim.mass[j] * w;
@@ -166,8 +173,15 @@ fn depth_and_unit_discharge(sim: &Simulation, x: f64, y: f64) -> (f64, f64, f64)
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        if r < 2.0 * h && (!can_hide || sim.reaches(j, x, y, !sim.walls.far_from_walls(x, y, r))) {
-            let mw = sim.mass[j] * kernel.w(r, h);
+        let share = if r >= 2.0 * h {
+            0.0
+        } else if can_hide {
+            sim.reading_share(j, x, y, !sim.walls.far_from_walls(x, y, r))
+        } else {
+            1.0
+        };
+        if share > 0.0 {
+            let mw = sim.mass[j] * kernel.w(r, h) * share;
             let (vx, vy) = sim.velocity_of(j);
             depth_mass += mw;
             qx += mw * vx;
@@ -559,7 +573,7 @@ impl ExtentGrids {
                         };
                         if masked {
                             row.add_row_where::<SHAPE>(kernel, |c| {
-                                sim.reaches(j, x + x_first + c as f64 * cs, y + dy, true)
+                                sim.reading_share(j, x + x_first + c as f64 * cs, y + dy, true)
                             });
                         } else {
                             row.add_row::<SHAPE>(kernel);
@@ -689,13 +703,14 @@ impl<'a> CellSums<'a> {
     /// (the cubic spline's is the loop it always was).
     #[inline(always)]
     fn add_row<const SHAPE: u8>(self, kernel: RowKernel) {
-        self.add_row_where::<SHAPE>(kernel, |_| true);
+        self.add_row_where::<SHAPE>(kernel, |_| 1.0);
     }
 
-    /// As [`Self::add_row`], for the cells `keep` (by index in the row) holds for only (those
-    /// a point reaches past the walls); with a `keep` that always holds, the same loop.
+    /// As [`Self::add_row`], each cell (by index in the row) taking the share `share` of the
+    /// kernel (what a point reaches past the walls, see `Simulation::reading_share`); with a
+    /// share that is always 1, the same loop.
     #[inline(always)]
-    fn add_row_where<const SHAPE: u8>(self, kernel: RowKernel, keep: impl Fn(usize) -> bool) {
+    fn add_row_where<const SHAPE: u8>(self, kernel: RowKernel, share: impl Fn(usize) -> f64) {
         let RowKernel {
             x_first,
             cs,
@@ -715,7 +730,12 @@ impl<'a> CellSums<'a> {
             let dx = x_first + (c as i32) as f64 * cs;
             let q = (dx * dx + dy2).sqrt() * inv_h;
             // Zero beyond the support (q >= 2): the chord's end cells may be.
-            let f = if keep(c) { unit_w_of::<SHAPE>(q) } else { 0.0 };
+            let s = share(c);
+            let f = if s > 0.0 {
+                unit_w_of::<SHAPE>(q) * s
+            } else {
+                0.0
+            };
             let vw = volume_w * f;
             m[c] += mass_w * f;
             v[c] += vw;
@@ -776,8 +796,13 @@ mod tests {
         for j in 0..sim.x.len() {
             let h = sim.smoothing_length[j];
             let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-            if r < 2.0 * h && sim.reaches(j, x, y, true) {
-                let w = kernel.w(r, h);
+            let share = if r < 2.0 * h {
+                sim.reading_share(j, x, y, true)
+            } else {
+                0.0
+            };
+            if share > 0.0 {
+                let w = kernel.w(r, h) * share;
                 let v = sim.mass[j] / sim.density[j];
                 let (vx, vy) = sim.velocity_of(j);
                 dm += sim.mass[j] * w;

@@ -1035,18 +1035,36 @@ impl Simulation {
     /// |x - x_j| of (x, y) (if not, nothing stands between it and a particle).
     #[inline]
     pub(crate) fn reaches(&self, j: usize, x: f64, y: f64, walls_near: bool) -> bool {
+        self.seen(j, x, y, walls_near, false) > 0.0
+    }
+
+    /// The share of point j's kernel a reading at (x, y) takes (gauges and result grids): as
+    /// [`Self::reaches`], but on a reflex corner's bisector the tying walls' images share the
+    /// corner equally ([`Walls::image_share`]) instead of the first wall's taking it whole.
+    #[inline]
+    pub(crate) fn reading_share(&self, j: usize, x: f64, y: f64, walls_near: bool) -> f64 {
+        self.seen(j, x, y, walls_near, true)
+    }
+
+    #[inline]
+    fn seen(&self, j: usize, x: f64, y: f64, walls_near: bool, shared: bool) -> f64 {
         let (n, ghosts) = (self.n, self.ghost_source.len());
+        let whole = |seen: bool| if seen { 1.0 } else { 0.0 };
         if j < n {
-            !(walls_near && self.walls.blocks(x, y, self.x[j], self.y[j]))
+            whole(!(walls_near && self.walls.blocks(x, y, self.x[j], self.y[j])))
         } else if j < n + ghosts {
             // An image's wall need not be near (x, y) for (x, y) to be behind its line.
             let s = self.ghost_source[j - n] as usize;
             let mirror = &self.ghost_mirror[j - n];
-            mirror.seen_from(x, y)
-                && !self.walls.blocks(x, y, self.x[s], self.y[s])
-                && !self.walls.also_imaged(mirror, x, y, self.x[j], self.y[j])
+            if !mirror.seen_from(x, y) || self.walls.blocks(x, y, self.x[s], self.y[s]) {
+                0.0
+            } else if shared {
+                self.walls.image_share(mirror, x, y, self.x[j], self.y[j])
+            } else {
+                whole(!self.walls.also_imaged(mirror, x, y, self.x[j], self.y[j]))
+            }
         } else {
-            true
+            1.0
         }
     }
 

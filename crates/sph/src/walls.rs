@@ -8,9 +8,20 @@
 //! In a domain with NODATA cells the walls also say what a kernel must not reach: the water
 //! behind a wall thinner than a support, a ghost from behind its wall's line, and at a reflex
 //! corner the farther wall's ghosts where the nearer wall's fill the block's corner
-//! ([`Walls::blocks`], [`Mirror::seen_from`], [`Walls::also_imaged`]).
+//! ([`Walls::blocks`], [`Mirror::seen_from`], [`Walls::also_imaged`]; for readings on the
+//! corner's bisector, an equal share of each, [`Walls::image_share`]).
 
 use floodsph_scenario::{Bed, Grid};
+
+/// What the other walls at a reflex corner make of one wall's image, seen from a point: whether
+/// a nearer wall's images fill the corner there, and how many walls as near do (listed before
+/// the image's wall, and after it).
+#[derive(Debug, Clone, Copy, Default)]
+struct CornerView {
+    nearer: bool,
+    tied_before: u32,
+    tied_after: u32,
+}
 
 /// An affine reflection `p -> m p + t` (a single mirror, or the composition of two at a corner).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -544,11 +555,29 @@ impl Walls {
     /// the whole corner (a seam between the two walls' images inside it, on the corner's
     /// bisector, left a lake at rest moving at 0.4 m/s).
     pub fn also_imaged(&self, mirror: &Mirror, x: f64, y: f64, gx: f64, gy: f64) -> bool {
+        self.corner_view(mirror, x, y, gx, gy)
+            .is_some_and(|v| v.nearer || v.tied_before > 0)
+    }
+
+    /// The share of that image's kernel a reading at (x, y) takes: 0 where a nearer wall's
+    /// images fill the corner, 1 where none does, and on a tie (a point on the corner's
+    /// bisector, as a grid cell's centre on the diagonal from a block's corner is) an equal
+    /// share for each tying wall, so that a scene and its mirror image read alike. The
+    /// particles keep one wall's images whole (see [`Self::also_imaged`]).
+    pub fn image_share(&self, mirror: &Mirror, x: f64, y: f64, gx: f64, gy: f64) -> f64 {
+        match self.corner_view(mirror, x, y, gx, gy) {
+            Some(v) if v.nearer => 0.0,
+            Some(v) => 1.0 / (1 + v.tied_before + v.tied_after) as f64,
+            None => 1.0,
+        }
+    }
+
+    fn corner_view(&self, mirror: &Mirror, x: f64, y: f64, gx: f64, gy: f64) -> Option<CornerView> {
         match self {
             Walls::Plan(w) if w.hides => mirror
                 .wall
-                .is_some_and(|wall| w.also_imaged(wall as usize, x, y, gx, gy)),
-            _ => false,
+                .map(|wall| w.corner_view(wall as usize, x, y, gx, gy)),
+            _ => None,
         }
     }
 
@@ -773,13 +802,13 @@ impl PlanWalls {
         hides((xa, ya), (xb, yb)) || hides((xb, yb), (xa, ya))
     }
 
-    fn also_imaged(&self, wall: usize, x: f64, y: f64, gx: f64, gy: f64) -> bool {
+    fn corner_view(&self, wall: usize, x: f64, y: f64, gx: f64, gy: f64) -> CornerView {
         let reach = ((gx - x) * (gx - x) + (gy - y) * (gy - y)).sqrt();
         let mine = &self.segments[wall];
-        let mut found = false;
+        let mut view = CornerView::default();
         let (mine_d, _) = mine.project(x, y);
         self.for_each_segment_near(gx - reach, gy - reach, gx + reach, gy + reach, |k| {
-            if found || k == wall {
+            if view.nearer || k == wall {
                 return;
             }
             let s = &self.segments[k];
@@ -790,12 +819,21 @@ impl PlanWalls {
             let (d, _) = s.project(x, y);
             let (dg, fg) = s.project(gx, gy);
             let tol = 1e-9 / s.length().max(1e-300);
-            found = d >= -SIDE_TOLERANCE_M
+            let fills = d >= -SIDE_TOLERANCE_M
                 && dg < -SIDE_TOLERANCE_M
-                && (-tol..=1.0 + tol).contains(&fg)
-                && (d < mine_d - 1e-12 || (d <= mine_d + 1e-12 && k < wall));
+                && (-tol..=1.0 + tol).contains(&fg);
+            if !fills || d > mine_d + 1e-12 {
+                return;
+            }
+            if d < mine_d - 1e-12 {
+                view.nearer = true;
+            } else if k < wall {
+                view.tied_before += 1;
+            } else {
+                view.tied_after += 1;
+            }
         });
-        found
+        view
     }
 
     /// Whether no wall segment lies within `dist` of (x, y), by the clearance map (false when

@@ -1036,8 +1036,8 @@ fn single_cell_wide_channel_front() {
 /// A 20 x 20 m flat basin of 1 m cells, NODATA in its south-west quarter (an L), 1 m of water
 /// in `water` (a 10 x 10 m block at one end of an arm), dry elsewhere, frictionless: the
 /// water runs along its arm and round the reflex corner at (10, 10) into the other, stepped
-/// to `t_s`.
-fn dam_break_round_an_l(water: [f64; 4], t_s: f64) -> Watched {
+/// to `t_s`: the invariants watched at every step, and the whole run's maximum-depth grid.
+fn dam_break_round_an_l(water: [f64; 4], t_s: f64) -> (Watched, floodsph_scenario::Grid) {
     let n = 20usize;
     let z: Vec<&str> = (0..n * n)
         .map(|k| {
@@ -1060,7 +1060,36 @@ fn dam_break_round_an_l(water: [f64; 4], t_s: f64) -> Watched {
     );
     let mut w = Watched::new(&json, 2);
     w.advance_to(t_s);
-    w
+    let out =
+        floodsph_sph::run(&prepared(&json), &pool(2), &mut floodsph_sph::NoObserver).expect("run");
+    (w, out.max_depth)
+}
+
+/// The largest difference between a square grid and its mirror image across the diagonal
+/// y = x (m; NaN cells, outside the domain, must mirror NaN cells), and the cell (column,
+/// row from the south) where it is.
+fn mirror_difference(
+    a: &floodsph_scenario::Grid,
+    b: &floodsph_scenario::Grid,
+) -> (f64, (usize, usize)) {
+    let n = a.ncols;
+    let at =
+        |g: &floodsph_scenario::Grid, col: usize, row: usize| g.values[(n - 1 - row) * n + col];
+    let mut worst = (0.0, (0, 0));
+    for col in 0..n {
+        for row in 0..n {
+            let (u, v) = (at(a, col, row), at(b, row, col));
+            let d = if u.is_nan() && v.is_nan() {
+                0.0
+            } else {
+                (u - v).abs()
+            };
+            if !(d <= worst.0) {
+                worst = (d, (col, row));
+            }
+        }
+    }
+    worst
 }
 
 /// The volume (m³) of water within a box.
@@ -1078,15 +1107,16 @@ fn volume_in(w: &Watched, [x0, y0, x1, y1]: [f64; 4]) -> f64 {
 /// side is dry, the corner stays unfilled for a while. A dam break round the corner from either
 /// arm: the invariants, no particle beyond a wall, the energy, and the two runs (mirror images
 /// across the diagonal) alike at 10 s: the water that has turned the corner, in the far block
-/// of the other arm, within 2 %, and the depths at mirrored points within 1 mm, but next to the
-/// corner on its bisector within 2 cm. Reached (session 26): 32.5 m³ in both; the depths the
-/// same to 1e-5 m; on the bisector 1.0 cm apart at 0.5 m from the corner (0.182 and 0.171 m) and
-/// the same at 5 m.
+/// of the other arm, within 2 %, the depths at mirrored points and the maximum-depth grids
+/// within 1 mm, the corner's bisector included. Reached (session 26): 32.5 m³ in both, the
+/// depths and grids the same to 1e-5 m. On the bisector a reading is equally near both walls;
+/// before their images shared the corner there, each run read it with the wall listed first,
+/// 1.0 cm apart at 0.5 m from the corner (0.182 and 0.171 m).
 #[test]
 fn dam_break_round_a_reflex_corner_from_either_arm() {
     let (north_west, south_east) = ([0.0, 10.0, 10.0, 20.0], [10.0, 0.0, 20.0, 10.0]);
-    let from_north = dam_break_round_an_l(north_west, 10.0);
-    let from_east = dam_break_round_an_l(south_east, 10.0);
+    let (from_north, grid_north) = dam_break_round_an_l(north_west, 10.0);
+    let (from_east, grid_east) = dam_break_round_an_l(south_east, 10.0);
     let turned = [
         volume_in(&from_north, south_east),
         volume_in(&from_east, north_west),
@@ -1107,26 +1137,6 @@ fn dam_break_round_a_reflex_corner_from_either_arm() {
         "turned the corner: {:.3} and {:.3} m³ of 100",
         turned[0], turned[1]
     );
-    // The depth at points round the corner and at their mirror images: off the corner's
-    // bisector the same; on it a point is equally near both walls, and the tie goes to the wall
-    // listed first, so each run reads it with a different wall's images.
-    let mut worst_off = 0.0f64;
-    for (x, y) in [(11.0, 13.0), (12.0, 11.0), (15.0, 5.0), (18.0, 12.0)] {
-        let (a, b) = (
-            depth_at(&from_north.sim, x, y),
-            depth_at(&from_east.sim, y, x),
-        );
-        println!("  depth at ({x}, {y}) from the north {a:.5} m, its image from the east {b:.5} m");
-        worst_off = worst_off.max((a - b).abs());
-    }
-    let on = [(10.5, 10.5), (15.0, 15.0)].map(|(x, y)| {
-        let (a, b) = (
-            depth_at(&from_north.sim, x, y),
-            depth_at(&from_east.sim, x, y),
-        );
-        println!("  depth at ({x}, {y}) on the bisector: {a:.5} m and {b:.5} m");
-        (a - b).abs()
-    });
     assert!(
         turned[0] > 10.0,
         "little water turned the corner: {turned:?}"
@@ -1135,12 +1145,29 @@ fn dam_break_round_a_reflex_corner_from_either_arm() {
         (turned[0] - turned[1]).abs() < 0.02 * turned[0],
         "mirror images differ: {turned:?}"
     );
+    let mut worst = 0.0f64;
+    for (x, y) in [
+        (10.5, 10.5),
+        (11.0, 13.0),
+        (12.0, 11.0),
+        (15.0, 15.0),
+        (15.0, 5.0),
+        (18.0, 12.0),
+    ] {
+        let (a, b) = (
+            depth_at(&from_north.sim, x, y),
+            depth_at(&from_east.sim, y, x),
+        );
+        println!(
+            "  depth at ({x}, {y}) from the north {a:.5} m, at ({y}, {x}) from the east {b:.5} m"
+        );
+        worst = worst.max((a - b).abs());
+    }
+    assert!(worst < 1e-3, "mirror images' depths differ by {worst} m");
+    let (grid_worst, cell) = mirror_difference(&grid_north, &grid_east);
+    println!("maximum-depth grids: mirror images within {grid_worst:.2e} m (cell {cell:?})");
     assert!(
-        worst_off < 1e-3,
-        "mirror images' depths differ by {worst_off} m"
-    );
-    assert!(
-        on[0] < 0.02 && on[1] < 1e-3,
-        "on the bisector: {on:?} m apart"
+        grid_worst < 1e-3,
+        "maximum-depth grids differ by {grid_worst} m at cell {cell:?}"
     );
 }
