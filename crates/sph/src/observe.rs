@@ -14,44 +14,77 @@ use rayon::prelude::*;
 pub(crate) fn interpolate(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64, f64)> {
     let kernel = sim.kernel();
     let one_d = sim.params.dim == 1;
-    let (mut depth_mass, mut shepard, mut mom_x, mut mom_y) = (0.0, 0.0, 0.0, 0.0);
+    let mut sums = PointSums::default();
     let mut sides = LatticeSides::NONE;
+    for_each_reaching(sim, x, y, |j, w| {
+        sums.add(sim, j, w);
+        if one_d {
+            sides.offer(x, sim.x[j], sim.smoothing_length[j]);
+        }
+    });
+    let quadrature = if one_d && sums.shepard > 0.0 {
+        sides.quadrature(x, &kernel)
+    } else {
+        1.0
+    };
+    sums.reading(sim, quadrature)
+}
+
+/// A reading's kernel sums at a point: Σ m W, Σ V W and Σ V W v.
+#[derive(Debug, Default)]
+struct PointSums {
+    depth_mass: f64,
+    shepard: f64,
+    mom_x: f64,
+    mom_y: f64,
+}
+
+impl PointSums {
+    /// Add point j with kernel value `w` there.
+    #[inline]
+    fn add(&mut self, sim: &Simulation, j: usize, w: f64) {
+        let volume = sim.mass[j] / sim.density[j];
+        let (vx, vy) = sim.velocity_of(j);
+        self.depth_mass += sim.mass[j] * w;
+        self.shepard += volume * w;
+        self.mom_x += volume * w * vx;
+        self.mom_y += volume * w * vy;
+    }
+
+    /// Depth (the mass sum divided by `quadrature`) and Shepard velocity; `None` where dry.
+    fn reading(&self, sim: &Simulation, quadrature: f64) -> Option<(f64, f64, f64)> {
+        (self.shepard > 0.0).then(|| {
+            (
+                self.depth_mass / (quadrature * sim.params.density_per_depth),
+                self.mom_x / self.shepard,
+                self.mom_y / self.shepard,
+            )
+        })
+    }
+}
+
+/// Each point (fluid, ghost, buffer) whose support covers (x, y) and that a reading there takes,
+/// with its kernel at (x, y) times the share it is taken with (see
+/// `Simulation::reading_share`).
+#[inline]
+fn for_each_reaching(sim: &Simulation, x: f64, y: f64, mut f: impl FnMut(usize, f64)) {
+    let kernel = sim.kernel();
     let can_hide = sim.walls.can_hide();
     sim.cells.for_each_candidate(x, y, 0.0, |j| {
         let h = sim.smoothing_length[j];
         let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        let share = if r >= 2.0 * h {
-            0.0
-        } else if can_hide {
+        if r >= 2.0 * h {
+            return;
+        }
+        let share = if can_hide {
             sim.reading_share(j, x, y, !sim.walls.far_from_walls(x, y, r))
         } else {
             1.0
         };
         if share > 0.0 {
-            let w = kernel.w(r, h) * share;
-            let volume = sim.mass[j] / sim.density[j];
-            let (vx, vy) = sim.velocity_of(j);
-            depth_mass += sim.mass[j] * w;
-            shepard += volume * w;
-            mom_x += volume * w * vx;
-            mom_y += volume * w * vy;
-            if one_d {
-                sides.offer(x, sim.x[j], h);
-            }
+            f(j, kernel.w(r, h) * share);
         }
     });
-    let quadrature = if one_d && shepard > 0.0 {
-        sides.quadrature(x, &kernel)
-    } else {
-        1.0
-    };
-    (shepard > 0.0).then(|| {
-        (
-            depth_mass / (quadrature * sim.params.density_per_depth),
-            mom_x / shepard,
-            mom_y / shepard,
-        )
-    })
 }
 
 /// The nearest point on each side of a place x whose support covers it: (position, h) of the
@@ -167,26 +200,13 @@ const MAX_LINE_SAMPLES: usize = 200_000;
 /// over its crossing, is 1). The Shepard-normalised velocity times the depth would not have that
 /// property at the water's edge, where the normalisation inflates the thin tails.
 fn depth_and_unit_discharge(sim: &Simulation, x: f64, y: f64) -> (f64, f64, f64) {
-    let kernel = sim.kernel();
     let (mut depth_mass, mut qx, mut qy) = (0.0, 0.0, 0.0);
-    let can_hide = sim.walls.can_hide();
-    sim.cells.for_each_candidate(x, y, 0.0, |j| {
-        let h = sim.smoothing_length[j];
-        let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-        let share = if r >= 2.0 * h {
-            0.0
-        } else if can_hide {
-            sim.reading_share(j, x, y, !sim.walls.far_from_walls(x, y, r))
-        } else {
-            1.0
-        };
-        if share > 0.0 {
-            let mw = sim.mass[j] * kernel.w(r, h) * share;
-            let (vx, vy) = sim.velocity_of(j);
-            depth_mass += mw;
-            qx += mw * vx;
-            qy += mw * vy;
-        }
+    for_each_reaching(sim, x, y, |j, w| {
+        let mw = sim.mass[j] * w;
+        let (vx, vy) = sim.velocity_of(j);
+        depth_mass += mw;
+        qx += mw * vx;
+        qy += mw * vy;
     });
     let dpd = sim.params.density_per_depth;
     (depth_mass / dpd, qx / dpd, qy / dpd)
@@ -792,26 +812,18 @@ mod tests {
     /// shortcut past the walls).
     fn brute_force(sim: &Simulation, x: f64, y: f64) -> Option<(f64, f64, f64)> {
         let kernel = sim.kernel();
-        let (mut dm, mut sh, mut mx, mut my) = (0.0, 0.0, 0.0, 0.0);
+        let mut sums = PointSums::default();
         for j in 0..sim.x.len() {
             let h = sim.smoothing_length[j];
             let r = crate::sim::norm(x - sim.x[j], y - sim.y[j]);
-            let share = if r < 2.0 * h {
-                sim.reading_share(j, x, y, true)
-            } else {
-                0.0
-            };
-            if share > 0.0 {
-                let w = kernel.w(r, h) * share;
-                let v = sim.mass[j] / sim.density[j];
-                let (vx, vy) = sim.velocity_of(j);
-                dm += sim.mass[j] * w;
-                sh += v * w;
-                mx += v * w * vx;
-                my += v * w * vy;
+            if r < 2.0 * h {
+                let share = sim.reading_share(j, x, y, true);
+                if share > 0.0 {
+                    sums.add(sim, j, kernel.w(r, h) * share);
+                }
             }
         }
-        (sh > 0.0).then(|| (dm / sim.params.density_per_depth, mx / sh, my / sh))
+        sums.reading(sim, 1.0)
     }
 
     /// A scenario's simulation at t = 0, with a pool of `threads` to step it in.
