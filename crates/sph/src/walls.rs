@@ -171,6 +171,12 @@ impl Segment {
         let s = ((x - self.a[0]) * tx + (y - self.a[1]) * ty) / (tx * tx + ty * ty);
         (d, s)
     }
+    /// Whether a foot at fraction `f` along the segment (see [`Self::project`]) lies on it, to
+    /// a nanometre.
+    fn foot_on(&self, f: f64) -> bool {
+        let tol = 1e-9 / self.length().max(1e-300);
+        (-tol..=1.0 + tol).contains(&f)
+    }
 }
 
 /// The walls of a domain.
@@ -725,11 +731,10 @@ impl PlanWalls {
         self.for_each_segment_near(x - search, y - search, x + search, y + search, |k| {
             let s = &self.segments[k];
             let (d, f) = s.project(x, y);
-            let tol = 1e-9 / s.length().max(1e-300);
             if s.rule == EdgeRule::Wall
                 && d >= 0.0
                 && d < radius
-                && (-tol..=1.0 + tol).contains(&f)
+                && s.foot_on(f)
                 && n_walls < walls.len()
             {
                 // Collinear pieces of one wall (never merged across a corner) give one ghost.
@@ -791,11 +796,10 @@ impl PlanWalls {
                 let s = &self.segments[k];
                 let (da, _) = s.project(xa, ya);
                 let (db, fb) = s.project(xb, yb);
-                let tol = 1e-9 / s.length().max(1e-300);
                 hidden = da >= -SIDE_TOLERANCE_M
                     && db < -SIDE_TOLERANCE_M
                     && -db > self.thickness_m[k]
-                    && (-tol..=1.0 + tol).contains(&fb);
+                    && s.foot_on(fb);
             });
             hidden
         };
@@ -818,10 +822,7 @@ impl PlanWalls {
             }
             let (d, _) = s.project(x, y);
             let (dg, fg) = s.project(gx, gy);
-            let tol = 1e-9 / s.length().max(1e-300);
-            let fills = d >= -SIDE_TOLERANCE_M
-                && dg < -SIDE_TOLERANCE_M
-                && (-tol..=1.0 + tol).contains(&fg);
+            let fills = d >= -SIDE_TOLERANCE_M && dg < -SIDE_TOLERANCE_M && s.foot_on(fg);
             if !fills || d > mine_d + 1e-12 {
                 return;
             }

@@ -287,14 +287,7 @@ fn dam_break_over_a_step() -> Watched {
     );
     let mut w = Watched::new(&json, 1);
     w.advance_to(t);
-    let beyond: f64 = w
-        .sim
-        .snapshot()
-        .iter()
-        .filter(|p| p.x > 30.0)
-        .map(|p| p.mass)
-        .sum::<f64>()
-        / floodsph_sph::WATER_DENSITY;
+    let beyond = volume_where(&w, |p| p.x > 30.0);
     println!(
         "dam break over a step: front {:.2} m, {beyond:.3} m³ (per m width) beyond the step; {}",
         front(&w),
@@ -1092,15 +1085,20 @@ fn mirror_difference(
     worst
 }
 
-/// The volume (m³) of water within a box.
-fn volume_in(w: &Watched, [x0, y0, x1, y1]: [f64; 4]) -> f64 {
+/// The volume (m³; per m of width in 1D) of the particles `keep` holds for.
+fn volume_where(w: &Watched, keep: impl Fn(&floodsph_sph::ParticleState) -> bool) -> f64 {
     w.sim
         .snapshot()
         .iter()
-        .filter(|p| p.x >= x0 && p.x < x1 && p.y >= y0 && p.y < y1)
+        .filter(|p| keep(p))
         .map(|p| p.mass)
         .sum::<f64>()
         / floodsph_sph::WATER_DENSITY
+}
+
+/// The volume (m³) of water within a box.
+fn volume_in(w: &Watched, [x0, y0, x1, y1]: [f64; 4]) -> f64 {
+    volume_where(w, |p| p.x >= x0 && p.x < x1 && p.y >= y0 && p.y < y1)
 }
 
 /// At a reflex corner only the nearer wall's images fill the block's corner; where that wall's
