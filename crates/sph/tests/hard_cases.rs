@@ -1077,7 +1077,7 @@ fn mirror_difference(
             } else {
                 (u - v).abs()
             };
-            if !(d <= worst.0) {
+            if d.is_nan() || d > worst.0 {
                 worst = (d, (col, row));
             }
         }
