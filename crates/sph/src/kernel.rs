@@ -468,4 +468,174 @@ mod tests {
             }
         }
     }
+
+    /// The waves of the square lattice the solver seeds 2D water on, from the solver's own
+    /// potential energy: V = Σ_i ρ_i (times g m / 2ρ*), ρ_i = Σ_j W(r_ij, h_i) with h_i = η
+    /// (m / ρ_i)^½, whose gradient the pair forces are. A plane wave of displacement
+    /// a e cos(k·x) on a periodic N x N lattice (unit spacing and mass) gives ω² = V''(a) / (N²/2);
+    /// the continuum's is g d k² along k and 0 across it, so `wave(..) / 2k²` reads 1 for a
+    /// long wave along k and 0 across.
+    mod seed_lattice {
+        use super::*;
+
+        const N: usize = 24;
+
+        /// Σ_i ρ_i of the lattice displaced by `shift`, each ρ_i consistent with its h_i.
+        fn energy(kernel: &Kernel, ratio: f64, shift: &[[f64; 2]], pairs: &[Vec<usize>]) -> f64 {
+            let side = N as f64;
+            let point = |i: usize| {
+                let (gx, gy) = ((i % N) as f64, (i / N) as f64);
+                [gx + shift[i][0], gy + shift[i][1]]
+            };
+            let periodic = |d: f64| d - side * (d / side).round();
+            (0..N * N)
+                .map(|i| {
+                    let pi = point(i);
+                    let r: Vec<f64> = pairs[i]
+                        .iter()
+                        .map(|&j| {
+                            let pj = point(j);
+                            periodic(pi[0] - pj[0]).hypot(periodic(pi[1] - pj[1]))
+                        })
+                        .collect();
+                    let mut rho = 1.0_f64;
+                    for _ in 0..100 {
+                        let h = ratio / rho.sqrt();
+                        let next: f64 = r.iter().map(|&r| kernel.w(r, h)).sum();
+                        let done = (next - rho).abs() < 1e-15;
+                        rho = next;
+                        if done {
+                            break;
+                        }
+                    }
+                    rho
+                })
+                .sum()
+        }
+
+        /// The long-wave limit of `wave` along n: ρ'' / 2ρ of the lattice strained uniformly
+        /// by I + ε n nᵀ (the continuum's ρ / (1 + ε) gives 1).
+        fn long_wave(kernel: &Kernel, ratio: f64, n: [f64; 2]) -> f64 {
+            let length = n[0].hypot(n[1]);
+            let n = [n[0] / length, n[1] / length];
+            let density = |strain: f64| {
+                let reach = (3.0 * ratio).ceil() as i32;
+                let mut rho = 1.0_f64;
+                for _ in 0..200 {
+                    let h = ratio / rho.sqrt();
+                    let mut next = 0.0;
+                    for i in -reach..=reach {
+                        for j in -reach..=reach {
+                            let (x, y) = (i as f64, j as f64);
+                            let along = strain * (n[0] * x + n[1] * y);
+                            next += kernel.w((x + along * n[0]).hypot(y + along * n[1]), h);
+                        }
+                    }
+                    let done = (next - rho).abs() < 1e-15;
+                    rho = next;
+                    if done {
+                        break;
+                    }
+                }
+                rho
+            };
+            let e = 1e-3;
+            (density(e) + density(-e) - 2.0 * density(0.0)) / (e * e) / (2.0 * density(0.0))
+        }
+
+        /// ω² / 2k² of the wave of N-lattice wavenumber (mx, my), along k or across it.
+        fn wave(kernel: &Kernel, ratio: f64, (mx, my): (f64, f64), along: bool) -> f64 {
+            let reach = 2.0 * ratio * 1.05;
+            let side = N as f64;
+            let pairs: Vec<Vec<usize>> = (0..N * N)
+                .map(|i| {
+                    (0..N * N)
+                        .filter(|&j| {
+                            let d = |a: usize, b: usize| {
+                                let d = (a as f64) - (b as f64);
+                                d - side * (d / side).round()
+                            };
+                            d(i % N, j % N).hypot(d(i / N, j / N)) < reach
+                        })
+                        .collect()
+                })
+                .collect();
+            let k = [
+                2.0 * std::f64::consts::PI * mx / side,
+                2.0 * std::f64::consts::PI * my / side,
+            ];
+            let k2 = k[0] * k[0] + k[1] * k[1];
+            let unit = [k[0] / k2.sqrt(), k[1] / k2.sqrt()];
+            let e = if along { unit } else { [-unit[1], unit[0]] };
+            let a = 1e-4;
+            let at = |s: f64| {
+                let shift: Vec<[f64; 2]> = (0..N * N)
+                    .map(|i| {
+                        let phase = (k[0] * (i % N) as f64 + k[1] * (i / N) as f64).cos();
+                        [s * phase * e[0], s * phase * e[1]]
+                    })
+                    .collect();
+                energy(kernel, ratio, &shift, &pairs)
+            };
+            let second = (at(a) + at(-a) - 2.0 * at(0.0)) / (a * a);
+            second / (0.5 * side * side) / (2.0 * k2)
+        }
+
+        /// The cubic spline at 1.2 spacings: a long wave runs √1.0356 − 1 = 1.8 % fast along
+        /// the rows and 0.9 % along the diagonals (`tests/wave_speed.rs` measures 1.6–1.8 %
+        /// along a channel): the lattice resists a shear, which water does not. That rigidity
+        /// is also what holds the lattice together, and thinly: at the zone's edge along the
+        /// rows the transverse wave's ω² is 5e-4 of the continuum's longitudinal one. Kernels of
+        /// the same support reshaped so the long waves run true (four free terms, fitted with
+        /// the lattice sum kept at 1; BENCHMARKS.md, session 27) all put those transverse waves
+        /// at −4e-3 to −2e-2, a lattice that shears apart; a quarter of the way there, −1.5e-3.
+        /// The Wendland kernel at 2.4 spacings runs within 0.6 % and stays stable, with four
+        /// times the neighbours.
+        #[test]
+        fn the_seed_lattice_is_stable_and_its_long_waves_run_as_measured() {
+            let cubic = Kernel::new(2, KernelShape::CubicSpline);
+            let wendland = Kernel::new(2, KernelShape::WendlandC2);
+            let (rows, diagonal) = (
+                long_wave(&cubic, 1.2, [1.0, 0.0]),
+                long_wave(&cubic, 1.2, [1.0, 1.0]),
+            );
+            println!(
+                "cubic 1.2: long waves {rows:.4} along the rows, {diagonal:.4} along the diagonals"
+            );
+            assert!((1.030..1.045).contains(&rows) && (1.015..1.030).contains(&diagonal));
+            let w_rows = long_wave(&wendland, 2.4, [1.0, 0.0]);
+            let w_diagonal = long_wave(&wendland, 2.4, [1.0, 1.0]);
+            println!("Wendland 2.4: {w_rows:.4}, {w_diagonal:.4}");
+            assert!((w_rows - 1.0).abs() < 0.01 && (w_diagonal - 1.0).abs() < 0.01);
+            // Across the Brillouin zone, both ways: nothing grows (ω² ≥ 0 to the model's
+            // finite differences, 1e-4).
+            let zone = [
+                (4.0, 0.0),
+                (8.0, 0.0),
+                (12.0, 0.0),
+                (3.0, 3.0),
+                (6.0, 6.0),
+                (12.0, 6.0),
+                (12.0, 3.0),
+            ];
+            for (kernel, ratio) in [(&cubic, 1.2), (&wendland, 2.4)] {
+                for m in zone {
+                    for along in [true, false] {
+                        let w = wave(kernel, ratio, m, along);
+                        assert!(
+                            w > -1e-4,
+                            "{:?} at {ratio}, m = {m:?}, along {along}: {w}",
+                            kernel.shape()
+                        );
+                    }
+                }
+            }
+            let rows_edge = wave(&cubic, 1.2, (12.0, 0.0), false);
+            println!("cubic 1.2: transverse wave at the zone's edge along the rows {rows_edge:.5}");
+            assert!(
+                rows_edge < 2e-3,
+                "the cubic's lattice is only thinly rigid there"
+            );
+        }
+    }
 }
