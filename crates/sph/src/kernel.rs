@@ -473,8 +473,8 @@ mod tests {
     /// potential energy: V = Σ_i ρ_i (times g m / 2ρ*), ρ_i = Σ_j W(r_ij, h_i) with h_i = η
     /// (m / ρ_i)^½, whose gradient the pair forces are. A plane wave of displacement
     /// a e cos(k·x) on a periodic N x N lattice (unit spacing and mass) gives ω² = V''(a) / (N²/2);
-    /// the continuum's is g d k² along k and 0 across it, so `wave(..) / 2k²` reads 1 for a
-    /// long wave along k and 0 across.
+    /// the continuum's is g d k² along k and 0 across it, so `wave` (ω² over 2k², in units of
+    /// g d) reads 1 for a long wave along k and 0 across.
     mod seed_lattice {
         use super::*;
 
@@ -607,10 +607,13 @@ mod tests {
             let w_diagonal = long_wave(&wendland, 2.4, [1.0, 1.0]);
             println!("Wendland 2.4: {w_rows:.4}, {w_diagonal:.4}");
             assert!((w_rows - 1.0).abs() < 0.01 && (w_diagonal - 1.0).abs() < 0.01);
-            // Across the Brillouin zone, both ways: nothing grows (ω² ≥ 0 to the model's
-            // finite differences, 1e-4).
+            // Across the Brillouin zone, both ways: nothing grows faster than ω² = −1e-4, which
+            // the runs' dissipation holds. The Wendland kernel's transverse waves along the
+            // rows at wavenumbers 6 and 7 of 24 reach −8e-5; the reshaped kernels above, −4e-3.
             let zone = [
                 (4.0, 0.0),
+                (6.0, 0.0),
+                (7.0, 0.0),
                 (8.0, 0.0),
                 (12.0, 0.0),
                 (3.0, 3.0),
