@@ -82,8 +82,10 @@ fn a_small_wave_runs_at_the_shallow_water_speed_in_1d() {
 #[test]
 #[ignore = "2D waves run 1.6-1.8 % fast at any spacing (bound 1 %): on the square lattice at \
             h = 1.2 spacings the pressure's response to a compression is 3.6 % stiffer than the \
-            continuum's (the lattice's sums, BENCHMARKS.md session 26); a kernel-gradient \
-            correction cut it to 0.5 % but let the energy of Thacker's 2D sloshing rise 2.2 %"]
+            continuum's: the lattice's shear rigidity, which also keeps it stable, so no kernel \
+            of the same support tried cures it (kernel::tests::seed_lattice, BENCHMARKS.md sessions \
+            26-27); a kernel-gradient correction cut it to 0.5 % but let the energy of Thacker's \
+            2D sloshing rise 2.2 %"]
 fn a_small_wave_runs_at_the_shallow_water_speed_in_2d() {
     let ratios = [0.1, 0.05].map(|dx| speed_over_exact(2, dx, ""));
     for ratio in ratios {
