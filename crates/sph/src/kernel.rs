@@ -480,14 +480,31 @@ mod tests {
 
         const N: usize = 24;
 
+        /// An offset along one side of the periodic N x N lattice, to its nearest image.
+        fn periodic(d: f64) -> f64 {
+            d - N as f64 * (d / N as f64).round()
+        }
+
+        /// ρ = Σ W(h) at h = `ratio` / √ρ (unit mass), by fixed point: `sum_at(h)` is the sum.
+        fn consistent_density(ratio: f64, sum_at: impl Fn(f64) -> f64) -> f64 {
+            let mut rho = 1.0_f64;
+            for _ in 0..200 {
+                let next = sum_at(ratio / rho.sqrt());
+                let done = (next - rho).abs() < 1e-15;
+                rho = next;
+                if done {
+                    break;
+                }
+            }
+            rho
+        }
+
         /// Σ_i ρ_i of the lattice displaced by `shift`, each ρ_i consistent with its h_i.
         fn energy(kernel: &Kernel, ratio: f64, shift: &[[f64; 2]], pairs: &[Vec<usize>]) -> f64 {
-            let side = N as f64;
             let point = |i: usize| {
                 let (gx, gy) = ((i % N) as f64, (i / N) as f64);
                 [gx + shift[i][0], gy + shift[i][1]]
             };
-            let periodic = |d: f64| d - side * (d / side).round();
             (0..N * N)
                 .map(|i| {
                     let pi = point(i);
@@ -498,17 +515,7 @@ mod tests {
                             periodic(pi[0] - pj[0]).hypot(periodic(pi[1] - pj[1]))
                         })
                         .collect();
-                    let mut rho = 1.0_f64;
-                    for _ in 0..100 {
-                        let h = ratio / rho.sqrt();
-                        let next: f64 = r.iter().map(|&r| kernel.w(r, h)).sum();
-                        let done = (next - rho).abs() < 1e-15;
-                        rho = next;
-                        if done {
-                            break;
-                        }
-                    }
-                    rho
+                    consistent_density(ratio, |h| r.iter().map(|&r| kernel.w(r, h)).sum())
                 })
                 .sum()
         }
@@ -518,26 +525,19 @@ mod tests {
         fn long_wave(kernel: &Kernel, ratio: f64, n: [f64; 2]) -> f64 {
             let length = n[0].hypot(n[1]);
             let n = [n[0] / length, n[1] / length];
+            let reach = (3.0 * ratio).ceil() as i32;
             let density = |strain: f64| {
-                let reach = (3.0 * ratio).ceil() as i32;
-                let mut rho = 1.0_f64;
-                for _ in 0..200 {
-                    let h = ratio / rho.sqrt();
-                    let mut next = 0.0;
+                consistent_density(ratio, |h| {
+                    let mut sum = 0.0;
                     for i in -reach..=reach {
                         for j in -reach..=reach {
                             let (x, y) = (i as f64, j as f64);
                             let along = strain * (n[0] * x + n[1] * y);
-                            next += kernel.w((x + along * n[0]).hypot(y + along * n[1]), h);
+                            sum += kernel.w((x + along * n[0]).hypot(y + along * n[1]), h);
                         }
                     }
-                    let done = (next - rho).abs() < 1e-15;
-                    rho = next;
-                    if done {
-                        break;
-                    }
-                }
-                rho
+                    sum
+                })
             };
             let e = 1e-3;
             (density(e) + density(-e) - 2.0 * density(0.0)) / (e * e) / (2.0 * density(0.0))
@@ -551,10 +551,7 @@ mod tests {
                 .map(|i| {
                     (0..N * N)
                         .filter(|&j| {
-                            let d = |a: usize, b: usize| {
-                                let d = (a as f64) - (b as f64);
-                                d - side * (d / side).round()
-                            };
+                            let d = |a: usize, b: usize| periodic(a as f64 - b as f64);
                             d(i % N, j % N).hypot(d(i / N, j / N)) < reach
                         })
                         .collect()
