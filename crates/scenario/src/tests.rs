@@ -383,6 +383,19 @@ fn wrong_types_name_what_was_expected() {
         "numerics.kernel",
         "unknown variant `gaussian`",
     );
+    // Its coefficient is fitted to the cubic spline's lattice at the default ratio.
+    for other in [
+        ("/numerics/smoothing_ratio", json!(1.5)),
+        ("/numerics/kernel", json!("wendland_c2")),
+    ] {
+        let mut v = with(plane_2d(), &[other]);
+        v["numerics"]["lattice_shear_correction"] = json!(true);
+        assert_refused(
+            &v,
+            "numerics.lattice_shear_correction",
+            "cubic spline kernel at smoothing_ratio 1.2",
+        );
+    }
     assert_refused(
         &with(plane_2d(), &[("/initial_water", json!({}))]),
         "initial_water",

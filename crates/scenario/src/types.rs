@@ -237,6 +237,10 @@ pub struct Numerics {
     /// Let the initial water settle for this long before t = 0 (an extension of the format).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_settling_s: Option<f64>,
+    /// Take the seed lattice's shear rigidity back from the pressure (2D, cubic spline at the
+    /// default smoothing ratio; an extension of the format).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice_shear_correction: Option<bool>,
 }
 
 /// `numerics.stop_when_steady`: the run stops at the first output time at which, over the last
@@ -266,6 +270,9 @@ impl Numerics {
     }
     pub fn kernel(&self) -> KernelShape {
         self.kernel.unwrap_or_default()
+    }
+    pub fn lattice_shear_correction(&self) -> bool {
+        self.lattice_shear_correction.unwrap_or(false)
     }
 }
 

@@ -133,6 +133,21 @@ pub fn validate(scenario: &Scenario) -> Result<(), ScenarioError> {
     gauges(&scenario.gauges, dims)?;
     output(&scenario.output, scenario.duration_s)?;
     numerics(&scenario.numerics)?;
+    let n = &scenario.numerics;
+    if n.lattice_shear_correction() {
+        // Its coefficient is fitted to the square lattice of the cubic spline at 1.2 spacings.
+        let fitted = dims == 2
+            && n.kernel() == KernelShape::CubicSpline
+            && (n.smoothing_ratio() - 1.2).abs() < 1e-9;
+        if !fitted {
+            return fail(
+                "numerics.lattice_shear_correction",
+                "is for 2D scenarios with the cubic spline kernel at smoothing_ratio 1.2 \
+                 (its coefficient is fitted to that lattice)"
+                    .to_string(),
+            );
+        }
+    }
     settling(scenario)
 }
 

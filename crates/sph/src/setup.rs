@@ -186,6 +186,11 @@ pub(crate) fn params(prepared: &Prepared, spacing: f64) -> Params {
         kernel: s.numerics.kernel(),
         spacing_m: spacing,
         max_smoothing_length: MAX_SMOOTHING_GROWTH * s.numerics.smoothing_ratio() * spacing,
+        shear_correction: if dim == 2 && s.numerics.lattice_shear_correction() {
+            crate::sim::SHEAR_CORRECTION
+        } else {
+            0.0
+        },
     }
 }
 

@@ -10,7 +10,9 @@
 
 use crate::bed::{BedSample, BedSurface};
 use crate::boundaries::{OpenBoundaries, PointState};
-use crate::kernel::{gradient_factor_of, Kernel, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D};
+use crate::kernel::{
+    gradient_factor_of, unit_w_of, Kernel, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D,
+};
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_results::PassWall;
@@ -73,6 +75,8 @@ pub struct Params {
     pub kernel: KernelShape,
     pub spacing_m: f64,
     pub max_smoothing_length: f64,
+    /// The lattice-shear correction's coefficient c (0: off; see `Simulation::compute_shear`).
+    pub shear_correction: f64,
 }
 
 /// The particles and everything one step needs.
@@ -128,6 +132,11 @@ pub struct Simulation {
     pair_points: Vec<PairPoint>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
+    /// The lattice-shear correction, per point (empty when it is off; rebuilt every step):
+    /// [D_a, D_b, 1 / t, Λ_a, Λ_b], see `compute_shear`.
+    shear: Vec<[f64; 5]>,
+    /// Per point, the correction's G = 2 m ρ f′(|D̄|²) D̄ / T.
+    shear_g: Vec<[f64; 2]>,
     /// R^{4/3} of each fluid particle for the friction (R the hydraulic radius), and whether
     /// it still matches the densities and the particles (see `update_friction_radius`).
     friction_radius_power: Vec<f64>,
@@ -258,6 +267,8 @@ impl Simulation {
             pressure: vec![0.0; n],
             pair_points: Vec::new(),
             velocity_gradient: vec![[0.0; 4]; n],
+            shear: Vec::new(),
+            shear_g: Vec::new(),
             friction_radius_power: Vec::new(),
             friction_radius_valid: false,
             search_radius: vec![0.0; n],
@@ -539,6 +550,9 @@ impl Simulation {
         self.read_trailing_edges(dt);
         let densities = Instant::now();
         self.compute_velocity_gradients();
+        if self.params.shear_correction != 0.0 {
+            self.compute_shear();
+        }
         let gradients = Instant::now();
         self.compute_forces();
         self.update_smoothing_floor();
@@ -1415,6 +1429,137 @@ impl Simulation {
         });
     }
 
+    /// The lattice-shear correction: the energy −c (g / 2ρ*) Σ_i m_i ρ_i f(|D̄_i|²) added to
+    /// the pressure's (g / 2ρ*) Σ_i m_i ρ_i, whose gradient the force pass adds.
+    ///
+    /// Why: the square lattice 2D water is seeded on resists a shear, which water does not,
+    /// and that stiffens a compression wave along its rows by 3.6 % in ω² (1.8 % in speed; a
+    /// Stoker dam break's fan runs ahead, `kernel::tests::seed_lattice`). D_i = Σ_j W_ij
+    /// e^{2iθ_ij} / Σ_j W_ij (j ≠ i, W at h_i, θ_ij the direction of x_i − x_j) reads a
+    /// lattice's strain through the same aliasing: in the continuum it is zero whatever the
+    /// strain. D̄_i = Σ_j W_ij D_j / Σ_j W_ij (j = i included) is its kernel average; −c |D̄|²
+    /// takes the rigidity back at long waves and, smoothed twice over, leaves the short waves'
+    /// rigidity, which holds the lattice together, as it is. f(x) = x / (1 + x / x0) follows
+    /// the lattice's own excess, which stops growing beyond strains of about 10 % (a Stoker
+    /// plateau's lattice is stretched by 35 %) and keeps a cut kernel's large D at a shoreline
+    /// from pushing.
+    ///
+    /// Three gathers: D (ghosts mirrored, buffers zero), then G = 2 m ρ f′ D̄ / T, then the
+    /// adjoint smoothing Λ_i = Σ_j W(r_ij, h_j) G_j (j = i included), the force's weights.
+    /// The force is the gradient at fixed h and with m ρ f′ taken as constant: what is left
+    /// is of second order in D.
+    #[inline(never)]
+    fn compute_shear(&mut self) {
+        let n = self.n;
+        let total = self.x.len();
+        let kernel = self.kernel;
+        let points = &self.pair_points[..total];
+        let lists = &self.lists;
+        let (sources, mirrors) = (&self.ghost_source, &self.ghost_mirror);
+        let mirrored = sources.len();
+        self.shear.resize(total, [0.0; 5]);
+        self.shear_g.resize(total, [0.0; 2]);
+        // D and 1 / t.
+        self.shear[..n]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, out)| {
+                let pi = &points[i];
+                let at = kernel.at(pi.h);
+                let (mut wa, mut wb, mut wt) = (0.0, 0.0, 0.0);
+                for &j in lists.of(i) {
+                    let pj = &points[j as usize];
+                    let (dx, dy) = (pi.x - pj.x, pi.y - pj.y);
+                    let r2 = dx * dx + dy * dy;
+                    if r2 == 0.0 {
+                        continue;
+                    }
+                    let w = at.w_and_dw(r2.sqrt()).0;
+                    wa += w * (dx * dx - dy * dy) / r2;
+                    wb += w * 2.0 * dx * dy / r2;
+                    wt += w;
+                }
+                *out = if wt > 0.0 {
+                    [wa / wt, wb / wt, 1.0 / wt, 0.0, 0.0]
+                } else {
+                    [0.0; 5]
+                };
+            });
+        {
+            let (fluid, ghosts) = self.shear.split_at_mut(n);
+            let (images, buffers) = ghosts[..total - n].split_at_mut(mirrored);
+            images.par_iter_mut().enumerate().for_each(|(k, g)| {
+                let f = fluid[sources[k] as usize];
+                let [a, b] = mirrors[k].spin2([f[0], f[1]]);
+                *g = [a, b, f[2], 0.0, 0.0];
+            });
+            buffers.fill([0.0; 5]);
+        }
+        // G.
+        let shear = &self.shear[..total];
+        self.shear_g[..n]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, out)| {
+                let pi = &points[i];
+                let at = kernel.at(pi.h);
+                let w0 = at.w_and_dw(0.0).0;
+                let (mut sa, mut sb, mut st) = (w0 * shear[i][0], w0 * shear[i][1], w0);
+                for &j in lists.of(i) {
+                    if j as usize == i {
+                        continue;
+                    }
+                    let pj = &points[j as usize];
+                    let w = at.w_and_dw(norm(pi.x - pj.x, pi.y - pj.y)).0;
+                    let d = &shear[j as usize];
+                    sa += w * d[0];
+                    sb += w * d[1];
+                    st += w;
+                }
+                let (da, db) = (sa / st, sb / st);
+                let x = da * da + db * db;
+                let slope = 1.0 / (1.0 + x / SHEAR_SATURATION);
+                let f = 2.0 * pi.mass * pi.density * slope * slope / st;
+                *out = [f * da, f * db];
+            });
+        {
+            let (fluid, ghosts) = self.shear_g.split_at_mut(n);
+            let (images, buffers) = ghosts[..total - n].split_at_mut(mirrored);
+            images.par_iter_mut().enumerate().for_each(|(k, g)| {
+                *g = mirrors[k].spin2(fluid[sources[k] as usize]);
+            });
+            buffers.fill([0.0; 2]);
+        }
+        // Λ.
+        let g_all = &self.shear_g[..total];
+        let (fluid, ghosts) = self.shear.split_at_mut(n);
+        fluid.par_iter_mut().enumerate().for_each(|(i, out)| {
+            let pi = &points[i];
+            let w0 = kernel.at(pi.h).w_and_dw(0.0).0;
+            let (mut la, mut lb) = (w0 * g_all[i][0], w0 * g_all[i][1]);
+            for &j in lists.of(i) {
+                if j as usize == i {
+                    continue;
+                }
+                let pj = &points[j as usize];
+                let w = kernel.at(pj.h).w_and_dw(norm(pi.x - pj.x, pi.y - pj.y)).0;
+                la += w * g_all[j as usize][0];
+                lb += w * g_all[j as usize][1];
+            }
+            out[3] = la;
+            out[4] = lb;
+        });
+        ghosts[..mirrored]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, g)| {
+                let f = &fluid[sources[k] as usize];
+                let [a, b] = mirrors[k].spin2([f[3], f[4]]);
+                g[3] = a;
+                g[4] = b;
+            });
+    }
+
     /// Accelerations: the symmetric internal force t with stabilisation, and the bed.
     ///
     /// The bed-following form is dv/dt = −t − [(g + v·K·v − t·∇b) / (1 + |∇b|²)] ∇b
@@ -1442,6 +1587,12 @@ impl Simulation {
             lists: &self.lists,
             bed: &self.bed_under,
             surface: &self.bed,
+            shear: if self.params.shear_correction != 0.0 {
+                &self.shear[..total]
+            } else {
+                &[]
+            },
+            shear_c: self.params.shear_correction * GRAVITY / (2.0 * self.params.density_per_depth),
         };
         let out = (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]);
         // One pair loop per stabilisation and kernel, so neither is re-read for every pair.
@@ -1542,6 +1693,16 @@ impl Simulation {
     }
 }
 
+/// The lattice-shear correction's coefficient (`numerics.lattice_shear_correction`): fitted on
+/// the lattice model so that long waves along the rows of the cubic spline's square lattice at
+/// 1.2 spacings run true (1.0356 → 1.0000 in ω²; the diagonals 1.0183 → 1.0158), every wave of
+/// the lattice staying stable (`kernel::tests::seed_lattice`).
+pub(crate) const SHEAR_CORRECTION: f64 = 0.096;
+/// x0 of the correction's f(x) = x / (1 + x / x0), x = |D̄|²: the lattice's own excess stops
+/// growing as x (about 0.09 x up to x = 0.004, 0.03 x at 0.08); on Stoker 2D at 0.1 m x0 =
+/// 0.045 gave L1/h_l 2.5e-3 and 0.02 1.8e-3 (BENCHMARKS.md, session 28).
+const SHEAR_SATURATION: f64 = 0.02;
+
 /// a clamped to [lo, hi] (lo <= hi), as `a.max(lo).min(hi)` for a not NaN: plain comparisons,
 /// one `maxsd` and one `minsd`, where `f64::max` and `f64::min` add a NaN fix-up of four
 /// instructions each (x86-64).
@@ -1564,6 +1725,10 @@ struct ForceInputs<'a> {
     lists: &'a NeighbourLists,
     bed: &'a [BedSample],
     surface: &'a crate::bed::BedSurface,
+    /// See `Simulation::compute_shear`; empty when the correction is off.
+    shear: &'a [[f64; 5]],
+    /// c g / 2ρ*.
+    shear_c: f64,
 }
 
 impl ForceInputs<'_> {
@@ -1693,6 +1858,8 @@ impl ForceInputs<'_> {
         let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
         let (mut bx, mut by) = (0.0, 0.0);
         let (mut mx, mut my) = (0.0, 0.0);
+        let shear_on = !self.shear.is_empty();
+        let (mut cx, mut cy) = (0.0, 0.0);
         for (k, &j) in list.iter().enumerate() {
             let nb = &points[j as usize];
             let r = distance[k];
@@ -1726,6 +1893,28 @@ impl ForceInputs<'_> {
             mx += moment * dx;
             my += moment * dy;
             dr += mj * (du * dx + dv * dy) * fi;
+            if shear_on {
+                // Λ_i · ∂D_i/∂x_i + Λ_j · ∂D_j/∂x_i of this pair (see `compute_shear`):
+                // ∂D/∂x = [∇W (e − D) + W ∂e/∂x] / t, e = e^{2iθ}, ∂θ/∂x_i = (−dy, dx) / r².
+                let (si, sj) = (&self.shear[i], &self.shear[j as usize]);
+                let inv_r2 = inv_r * inv_r;
+                let (ea, eb) = ((dx * dx - dy * dy) * inv_r2, 2.0 * dx * dy * inv_r2);
+                let wi = unit_w_of::<SHAPE>(r * at_i.inv_h()) * at_i.dw_norm() / at_i.inv_h();
+                let wj = unit_w_of::<SHAPE>(r * nb.inv_h) * nb.dw_norm / nb.inv_h;
+                let radial = (si[3] * (ea - si[0]) + si[4] * (eb - si[1])) * fi * si[2]
+                    + (sj[3] * (ea - sj[0]) + sj[4] * (eb - sj[1])) * fj * sj[2];
+                let turn = 2.0
+                    * inv_r2
+                    * (wi * si[2] * (si[4] * ea - si[3] * eb)
+                        + wj * sj[2] * (sj[4] * ea - sj[3] * eb));
+                cx += radial * dx - turn * dy;
+                cy += radial * dy + turn * dx;
+            }
+        }
+        if shear_on {
+            // F = −∂V/∂x = c (g / 2ρ*) Σ Λ · ∂D/∂x; t = −F / m.
+            tx -= self.shear_c * cx * inv_mi;
+            ty -= self.shear_c * cy * inv_mi;
         }
 
         let b = &bed[i];
@@ -1971,6 +2160,7 @@ mod tests {
             kernel: KernelShape::CubicSpline,
             spacing_m: 0.1,
             max_smoothing_length: 1.0,
+            shear_correction: 0.0,
         }
     }
 

@@ -111,6 +111,16 @@ impl Mirror {
         (self.v[0] * x + self.v[1] * y, self.v[2] * x + self.v[3] * y)
     }
 
+    /// A traceless symmetric tensor [[a, b], [b, −a]] of positions (a spin-2 quantity such as
+    /// the shear correction's D) seen from the mirror: M D Mᵀ.
+    #[inline]
+    pub fn spin2(&self, [a, b]: [f64; 2]) -> [f64; 2] {
+        let m = &self.m;
+        // M D, then (M D) Mᵀ; only the first row is needed.
+        let (p00, p01) = (m[0] * a + m[1] * b, m[0] * b - m[1] * a);
+        [p00 * m[0] + p01 * m[1], p00 * m[2] + p01 * m[3]]
+    }
+
     /// A velocity gradient G (row-major, G[a][b] = ∂v_a/∂x_b) seen from the mirror: V G Mᵀ.
     #[inline]
     pub fn gradient(&self, g: [f64; 4]) -> [f64; 4] {

@@ -108,3 +108,15 @@ fn a_small_wave_runs_at_the_shallow_water_speed_in_2d_with_the_wendland_kernel()
         assert!((ratio - 1.0).abs() < 0.01, "2D: speed / exact {ratios:?}");
     }
 }
+
+/// 2D with the default kernel and `numerics.lattice_shear_correction`, which takes the square
+/// lattice's shear rigidity back from the pressure: 1.0016 at 0.1 m, 1.0011 at 0.05 m
+/// (BENCHMARKS.md, session 28).
+#[test]
+fn a_small_wave_runs_at_the_shallow_water_speed_in_2d_with_the_lattice_shear_correction() {
+    let ratios =
+        [0.1, 0.05].map(|dx| speed_over_exact(2, dx, r#", "lattice_shear_correction": true"#));
+    for ratio in ratios {
+        assert!((ratio - 1.0).abs() < 0.005, "2D: speed / exact {ratios:?}");
+    }
+}
