@@ -1694,9 +1694,10 @@ impl Simulation {
 }
 
 /// The lattice-shear correction's coefficient (`numerics.lattice_shear_correction`): fitted on
-/// the lattice model so that long waves along the rows of the cubic spline's square lattice at
-/// 1.2 spacings run true (1.0356 → 1.0000 in ω²; the diagonals 1.0183 → 1.0158), every wave of
-/// the lattice staying stable (`kernel::tests::seed_lattice`).
+/// `kernel::tests::seed_lattice`'s model with this energy added (a scratch copy, BENCHMARKS.md
+/// session 28) so that long waves along the rows of the cubic spline's square lattice at 1.2
+/// spacings run true (1.0356 → 1.0000 in ω²; the diagonals 1.0183 → 1.0158), every wave of the
+/// lattice staying stable (least ω² +4.5e-4, as without).
 pub(crate) const SHEAR_CORRECTION: f64 = 0.096;
 /// x0 of the correction's f(x) = x / (1 + x / x0), x = |D̄|²: the lattice's own excess stops
 /// growing as x (about 0.09 x up to x = 0.004, 0.03 x at 0.08); on Stoker 2D at 0.1 m x0 =
