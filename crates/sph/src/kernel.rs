@@ -499,52 +499,100 @@ mod tests {
             rho
         }
 
-        /// Σ_i ρ_i of the lattice displaced by `shift`, each ρ_i consistent with its h_i.
-        fn energy(kernel: &Kernel, ratio: f64, shift: &[[f64; 2]], pairs: &[Vec<usize>]) -> f64 {
+        /// A point's ρ (consistent with its h), its anisotropy D = Σ W e^{2iθ} / Σ W (j ≠ i)
+        /// and its weights W_ij at h_i, from its offsets x_i − x_j (itself included).
+        fn point_state(
+            kernel: &Kernel,
+            ratio: f64,
+            offsets: &[[f64; 2]],
+        ) -> (f64, [f64; 2], Vec<f64>) {
+            let r: Vec<f64> = offsets.iter().map(|o| o[0].hypot(o[1])).collect();
+            let rho = consistent_density(ratio, |h| r.iter().map(|&r| kernel.w(r, h)).sum());
+            let h = ratio / rho.sqrt();
+            let w: Vec<f64> = r.iter().map(|&r| kernel.w(r, h)).collect();
+            let (mut a, mut b, mut t) = (0.0, 0.0, 0.0);
+            for (o, (&r, &w)) in offsets.iter().zip(r.iter().zip(&w)) {
+                if r > 0.0 {
+                    a += w * (o[0] * o[0] - o[1] * o[1]) / (r * r);
+                    b += w * 2.0 * o[0] * o[1] / (r * r);
+                    t += w;
+                }
+            }
+            (rho, [a / t, b / t], w)
+        }
+
+        /// The solver's energy of one point, over g m / 2ρ*: ρ (1 − c f(|D̄|²)) with the
+        /// lattice-shear correction's c (0: off) and f (`Simulation::compute_shear`).
+        fn point_energy(rho: f64, mean_d: [f64; 2], shear: f64) -> f64 {
+            let x = mean_d[0] * mean_d[0] + mean_d[1] * mean_d[1];
+            rho * (1.0 - shear * x / (1.0 + x / crate::sim::SHEAR_SATURATION))
+        }
+
+        /// Σ_i of the points' energies of the lattice displaced by `shift`.
+        fn energy(
+            kernel: &Kernel,
+            ratio: f64,
+            shift: &[[f64; 2]],
+            pairs: &[Vec<usize>],
+            shear: f64,
+        ) -> f64 {
             let point = |i: usize| {
                 let (gx, gy) = ((i % N) as f64, (i / N) as f64);
                 [gx + shift[i][0], gy + shift[i][1]]
             };
-            (0..N * N)
+            let states: Vec<(f64, [f64; 2], Vec<f64>)> = (0..N * N)
                 .map(|i| {
                     let pi = point(i);
-                    let r: Vec<f64> = pairs[i]
+                    let offsets: Vec<[f64; 2]> = pairs[i]
                         .iter()
                         .map(|&j| {
                             let pj = point(j);
-                            periodic(pi[0] - pj[0]).hypot(periodic(pi[1] - pj[1]))
+                            [periodic(pi[0] - pj[0]), periodic(pi[1] - pj[1])]
                         })
                         .collect();
-                    consistent_density(ratio, |h| r.iter().map(|&r| kernel.w(r, h)).sum())
+                    point_state(kernel, ratio, &offsets)
+                })
+                .collect();
+            (0..N * N)
+                .map(|i| {
+                    let (rho, _, w) = &states[i];
+                    // D̄_i = Σ_j W_ij D_j / Σ_j W_ij, the point itself included.
+                    let (mut a, mut b) = (0.0, 0.0);
+                    for (&j, &w) in pairs[i].iter().zip(w) {
+                        a += w * states[j].1[0];
+                        b += w * states[j].1[1];
+                    }
+                    let t: f64 = w.iter().sum();
+                    point_energy(*rho, [a / t, b / t], shear)
                 })
                 .sum()
         }
 
-        /// The long-wave limit of `wave` along n: ρ'' / 2ρ of the lattice strained uniformly
-        /// by I + ε n nᵀ (the continuum's ρ / (1 + ε) gives 1).
-        fn long_wave(kernel: &Kernel, ratio: f64, n: [f64; 2]) -> f64 {
+        /// The long-wave limit of `wave` along n: E'' / 2E of a point of the lattice strained
+        /// uniformly by I + ε n nᵀ (the continuum's ρ / (1 + ε) gives 1).
+        fn long_wave(kernel: &Kernel, ratio: f64, n: [f64; 2], shear: f64) -> f64 {
             let length = n[0].hypot(n[1]);
             let n = [n[0] / length, n[1] / length];
             let reach = (3.0 * ratio).ceil() as i32;
-            let density = |strain: f64| {
-                consistent_density(ratio, |h| {
-                    let mut sum = 0.0;
-                    for i in -reach..=reach {
-                        for j in -reach..=reach {
-                            let (x, y) = (i as f64, j as f64);
-                            let along = strain * (n[0] * x + n[1] * y);
-                            sum += kernel.w((x + along * n[0]).hypot(y + along * n[1]), h);
-                        }
+            let energy = |strain: f64| {
+                let mut offsets = Vec::new();
+                for i in -reach..=reach {
+                    for j in -reach..=reach {
+                        let (x, y) = (i as f64, j as f64);
+                        let along = strain * (n[0] * x + n[1] * y);
+                        offsets.push([x + along * n[0], y + along * n[1]]);
                     }
-                    sum
-                })
+                }
+                // Uniform: D̄ = D.
+                let (rho, d, _) = point_state(kernel, ratio, &offsets);
+                point_energy(rho, d, shear)
             };
             let e = 1e-3;
-            (density(e) + density(-e) - 2.0 * density(0.0)) / (e * e) / (2.0 * density(0.0))
+            (energy(e) + energy(-e) - 2.0 * energy(0.0)) / (e * e) / (2.0 * energy(0.0))
         }
 
         /// ω² / 2k² of the wave of N-lattice wavenumber (mx, my), along k or across it.
-        fn wave(kernel: &Kernel, ratio: f64, (mx, my): (f64, f64), along: bool) -> f64 {
+        fn wave(kernel: &Kernel, ratio: f64, (mx, my): (f64, f64), along: bool, shear: f64) -> f64 {
             let reach = 2.0 * ratio * 1.05;
             let side = N as f64;
             let pairs: Vec<Vec<usize>> = (0..N * N)
@@ -572,7 +620,7 @@ mod tests {
                         [s * phase * e[0], s * phase * e[1]]
                     })
                     .collect();
-                energy(kernel, ratio, &shift, &pairs)
+                energy(kernel, ratio, &shift, &pairs, shear)
             };
             let second = (at(a) + at(-a) - 2.0 * at(0.0)) / (a * a);
             second / (0.5 * side * side) / (2.0 * k2)
@@ -593,15 +641,15 @@ mod tests {
             let cubic = Kernel::new(2, KernelShape::CubicSpline);
             let wendland = Kernel::new(2, KernelShape::WendlandC2);
             let (rows, diagonal) = (
-                long_wave(&cubic, 1.2, [1.0, 0.0]),
-                long_wave(&cubic, 1.2, [1.0, 1.0]),
+                long_wave(&cubic, 1.2, [1.0, 0.0], 0.0),
+                long_wave(&cubic, 1.2, [1.0, 1.0], 0.0),
             );
             println!(
                 "cubic 1.2: long waves {rows:.4} along the rows, {diagonal:.4} along the diagonals"
             );
             assert!((1.030..1.045).contains(&rows) && (1.015..1.030).contains(&diagonal));
-            let w_rows = long_wave(&wendland, 2.4, [1.0, 0.0]);
-            let w_diagonal = long_wave(&wendland, 2.4, [1.0, 1.0]);
+            let w_rows = long_wave(&wendland, 2.4, [1.0, 0.0], 0.0);
+            let w_diagonal = long_wave(&wendland, 2.4, [1.0, 1.0], 0.0);
             println!("Wendland 2.4: {w_rows:.4}, {w_diagonal:.4}");
             assert!((w_rows - 1.0).abs() < 0.01 && (w_diagonal - 1.0).abs() < 0.01);
             // Across the Brillouin zone, both ways: nothing grows faster than ω² = −1e-4, which
@@ -621,7 +669,7 @@ mod tests {
             for (kernel, ratio) in [(&cubic, 1.2), (&wendland, 2.4)] {
                 for m in zone {
                     for along in [true, false] {
-                        let w = wave(kernel, ratio, m, along);
+                        let w = wave(kernel, ratio, m, along, 0.0);
                         assert!(
                             w > -1e-4,
                             "{:?} at {ratio}, m = {m:?}, along {along}: {w}",
@@ -630,12 +678,56 @@ mod tests {
                     }
                 }
             }
-            let rows_edge = wave(&cubic, 1.2, (12.0, 0.0), false);
+            let rows_edge = wave(&cubic, 1.2, (12.0, 0.0), false, 0.0);
             println!("cubic 1.2: transverse wave at the zone's edge along the rows {rows_edge:.5}");
             assert!(
                 rows_edge < 2e-3,
                 "the cubic's lattice is only thinly rigid there"
             );
+        }
+
+        /// With the lattice-shear correction (`numerics.lattice_shear_correction`): the long
+        /// waves along the rows run true and the diagonals as before, and no wave of the lattice
+        /// becomes unstable, at the zone points above and where the correction unsmoothed, or
+        /// smoothed once, made the diagonals' transverse waves grow (BENCHMARKS.md, session 28).
+        #[test]
+        fn the_lattice_shear_correction_runs_long_waves_true_and_keeps_the_lattice_stable() {
+            let cubic = Kernel::new(2, KernelShape::CubicSpline);
+            let c = crate::sim::SHEAR_CORRECTION;
+            let (rows, diagonal) = (
+                long_wave(&cubic, 1.2, [1.0, 0.0], c),
+                long_wave(&cubic, 1.2, [1.0, 1.0], c),
+            );
+            println!("corrected: long waves {rows:.5} along the rows, {diagonal:.5} diagonally");
+            assert!((rows - 1.0).abs() < 1e-3, "rows {rows}");
+            assert!((1.010..1.020).contains(&diagonal), "diagonals {diagonal}");
+            let mut least = f64::INFINITY;
+            for m in [
+                (1.0, 0.0),
+                (4.0, 0.0),
+                (6.0, 0.0),
+                (8.0, 0.0),
+                (12.0, 0.0),
+                (1.0, 1.0),
+                (4.0, 4.0),
+                (5.0, 5.0),
+                (7.0, 7.0),
+                (8.0, 8.0),
+                (12.0, 6.0),
+                (12.0, 3.0),
+            ] {
+                for along in [true, false] {
+                    let w = wave(&cubic, 1.2, m, along, c);
+                    least = least.min(w);
+                    assert!(w > -1e-4, "m = {m:?}, along {along}: {w}");
+                }
+            }
+            println!("corrected: least ω² / 2k² {least:.2e}");
+            // The rigidity to the shear the rows' compression carries (x² − y²) is gone at long
+            // waves: the transverse wave along the diagonals, 0.034 without. (The xy shear's,
+            // which D reads 14 times more weakly, stays: the rows' transverse wave, 0.016.)
+            let shear_wave = wave(&cubic, 1.2, (1.0, 1.0), false, c);
+            assert!(shear_wave < 2e-3, "transverse long wave {shear_wave}");
         }
     }
 }

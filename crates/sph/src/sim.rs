@@ -1702,7 +1702,7 @@ pub(crate) const SHEAR_CORRECTION: f64 = 0.096;
 /// x0 of the correction's f(x) = x / (1 + x / x0), x = |D̄|²: the lattice's own excess stops
 /// growing as x (about 0.09 x up to x = 0.004, 0.03 x at 0.08); on Stoker 2D at 0.1 m x0 =
 /// 0.045 gave L1/h_l 2.5e-3 and 0.02 1.8e-3 (BENCHMARKS.md, session 28).
-const SHEAR_SATURATION: f64 = 0.02;
+pub(crate) const SHEAR_SATURATION: f64 = 0.02;
 
 /// a clamped to [lo, hi] (lo <= hi), as `a.max(lo).min(hi)` for a not NaN: plain comparisons,
 /// one `maxsd` and one `minsd`, where `f64::max` and `f64::min` add a NaN fix-up of four
