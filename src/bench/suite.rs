@@ -92,6 +92,9 @@ struct Case {
     full: &'static [f64],
     /// Closed domain: a baseline without open boundaries can run it.
     closed: bool,
+    /// `numerics` options set for this binary's runs only (the baseline's file goes without
+    /// them: an earlier version refuses fields it does not know).
+    options: &'static [(&'static str, bool)],
 }
 
 const CASES: &[Case] = &[
@@ -106,6 +109,7 @@ const CASES: &[Case] = &[
         default: &[0.4, 0.2, 0.1, 0.05, 0.025],
         full: &[],
         closed: true,
+        options: &[],
     },
     Case {
         name: "stoker_1d",
@@ -118,6 +122,7 @@ const CASES: &[Case] = &[
         default: &[0.4, 0.2, 0.1, 0.05, 0.025],
         full: &[],
         closed: true,
+        options: &[],
     },
     Case {
         name: "stoker_2d",
@@ -130,6 +135,20 @@ const CASES: &[Case] = &[
         default: &[0.2, 0.1, 0.05],
         full: &[],
         closed: true,
+        options: &[],
+    },
+    Case {
+        name: "stoker_2d_lattice_shear",
+        title: "Stoker 2D as above, with `numerics.lattice_shear_correction` (the baseline without it)",
+        metric: "L1 depth / h_l along the centre line at t = 5 s",
+        reference_text: "Stoker's exact solution, as stoker_2d",
+        reference: Reference::Exact(stoker_2d_error),
+        scenario: stoker_2d_scenario,
+        quick: &[],
+        default: &[0.2, 0.1, 0.05],
+        full: &[],
+        closed: true,
+        options: &[("lattice_shear_correction", true)],
     },
     Case {
         name: "lake_at_rest_1d",
@@ -142,6 +161,7 @@ const CASES: &[Case] = &[
         default: &[0.02, 0.01, 0.005, 0.0025],
         full: &[],
         closed: true,
+        options: &[],
     },
     Case {
         name: "bump_subcritical",
@@ -154,6 +174,7 @@ const CASES: &[Case] = &[
         default: &[0.4, 0.2, 0.1],
         full: &[0.05],
         closed: false,
+        options: &[],
     },
     Case {
         name: "bump_transcritical",
@@ -166,6 +187,7 @@ const CASES: &[Case] = &[
         default: &[0.4, 0.2, 0.1],
         full: &[0.05],
         closed: false,
+        options: &[],
     },
     Case {
         name: "bump_jump",
@@ -178,6 +200,7 @@ const CASES: &[Case] = &[
         default: &[0.4, 0.2, 0.1],
         full: &[0.05],
         closed: false,
+        options: &[],
     },
     Case {
         name: "m1_1d",
@@ -190,6 +213,7 @@ const CASES: &[Case] = &[
         default: &[200.0, 100.0, 50.0],
         full: &[25.0],
         closed: false,
+        options: &[],
     },
     Case {
         name: "m2_1d",
@@ -202,6 +226,7 @@ const CASES: &[Case] = &[
         default: &[200.0, 100.0, 50.0],
         full: &[25.0],
         closed: false,
+        options: &[],
     },
     Case {
         name: "m1_2d",
@@ -214,6 +239,7 @@ const CASES: &[Case] = &[
         default: &[200.0, 100.0],
         full: &[50.0, 25.0, 10.0],
         closed: false,
+        options: &[],
     },
     Case {
         name: "m2_2d",
@@ -226,6 +252,7 @@ const CASES: &[Case] = &[
         default: &[200.0, 100.0],
         full: &[50.0, 25.0, 10.0],
         closed: false,
+        options: &[],
     },
     Case {
         name: "ea3",
@@ -238,6 +265,7 @@ const CASES: &[Case] = &[
         default: &[8.0, 4.0, 2.0],
         full: &[1.0, 0.5],
         closed: false,
+        options: &[],
     },
     Case {
         name: "ea2",
@@ -250,6 +278,7 @@ const CASES: &[Case] = &[
         default: &[160.0, 80.0, 40.0],
         full: &[20.0, 10.0],
         closed: false,
+        options: &[],
     },
 ];
 
@@ -922,16 +951,27 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
             continue;
         }
         eprintln!("{}: spacings {spacings:?}", case.name);
-        let mut files = Vec::new();
+        let (mut files, mut current_files) = (Vec::new(), Vec::new());
         for &dx in &spacings {
-            let v = (case.scenario)(dx, &scenarios)
+            let mut v = (case.scenario)(dx, &scenarios)
                 .with_context(|| format!("{} at {dx} m", case.name))?;
             let path = work.join(format!("{}_{dx}.json", case.name));
             std::fs::write(&path, serde_json::to_string_pretty(&v)? + "\n")
                 .with_context(|| format!("writing {}", path.display()))?;
-            files.push(path);
+            files.push(path.clone());
+            if case.options.is_empty() {
+                current_files.push(path);
+                continue;
+            }
+            for &(key, value) in case.options {
+                v["numerics"][key] = json!(value);
+            }
+            let path = work.join(format!("{}_{dx}_current.json", case.name));
+            std::fs::write(&path, serde_json::to_string_pretty(&v)? + "\n")
+                .with_context(|| format!("writing {}", path.display()))?;
+            current_files.push(path);
         }
-        let current = sweep(case, &bin, "current", &spacings, &files, &settings);
+        let current = sweep(case, &bin, "current", &spacings, &current_files, &settings);
         let baseline = match (&args.baseline_bin, case.closed) {
             (Some(b), true) => Some(sweep(case, b, "baseline", &spacings, &files, &settings)),
             _ => None,
