@@ -133,9 +133,11 @@ pub struct Simulation {
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
     /// The lattice-shear correction, per point (empty when it is off; rebuilt every step):
-    /// [D_a, D_b, 1 / t, Λ_a, Λ_b], see `compute_shear`.
-    shear: Vec<[f64; 5]>,
-    /// Per point, the correction's G = 2 m ρ f′(|D̄|²) D̄ / T.
+    /// [D_a, D_b, 1 / t, Λ_a, Λ_b, 1 / Σ w(q)] (t = Σ W = σ/h² Σ w) while `compute_shear`
+    /// runs, then what the force pass reads: [Λ_a / t, Λ_b / t, (Λ · D) / t, Λ_a / Σ w,
+    /// Λ_b / Σ w, 0].
+    shear: Vec<[f64; 6]>,
+    /// Per point, the correction's H = (σ/h²) 2 m ρ f′(|D̄|²) D̄ / T.
     shear_g: Vec<[f64; 2]>,
     /// R^{4/3} of each fluid particle for the friction (R the hydraulic radius), and whether
     /// it still matches the densities and the particles (see `update_friction_radius`).
@@ -1452,20 +1454,22 @@ impl Simulation {
     fn compute_shear(&mut self) {
         let n = self.n;
         let total = self.x.len();
-        let kernel = self.kernel;
         let points = &self.pair_points[..total];
         let lists = &self.lists;
         let (sources, mirrors) = (&self.ghost_source, &self.ghost_mirror);
         let mirrored = sources.len();
-        self.shear.resize(total, [0.0; 5]);
+        // W = σ/h² w(q): the sums take w(q) (the cubic spline's, the only kernel fitted), and
+        // σ/h² where a sum is not a ratio.
+        let unit = |r: f64, inv_h: f64| unit_w_of::<CUBIC_SPLINE>(r * inv_h);
+        let w_norm = |p: &PairPoint| p.dw_norm / p.inv_h;
+        self.shear.resize(total, [0.0; 6]);
         self.shear_g.resize(total, [0.0; 2]);
-        // D and 1 / t.
+        // D, 1 / t and 1 / Σ w.
         self.shear[..n]
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, out)| {
                 let pi = &points[i];
-                let at = kernel.at(pi.h);
                 let (mut wa, mut wb, mut wt) = (0.0, 0.0, 0.0);
                 for &j in lists.of(i) {
                     let pj = &points[j as usize];
@@ -1474,15 +1478,23 @@ impl Simulation {
                     if r2 == 0.0 {
                         continue;
                     }
-                    let w = at.w_and_dw(r2.sqrt()).0;
-                    wa += w * (dx * dx - dy * dy) / r2;
-                    wb += w * 2.0 * dx * dy / r2;
+                    let w = unit(r2.sqrt(), pi.inv_h);
+                    let w_r2 = w / r2;
+                    wa += w_r2 * (dx * dx - dy * dy);
+                    wb += w_r2 * 2.0 * dx * dy;
                     wt += w;
                 }
                 *out = if wt > 0.0 {
-                    [wa / wt, wb / wt, 1.0 / wt, 0.0, 0.0]
+                    [
+                        wa / wt,
+                        wb / wt,
+                        1.0 / (w_norm(pi) * wt),
+                        0.0,
+                        0.0,
+                        1.0 / wt,
+                    ]
                 } else {
-                    [0.0; 5]
+                    [0.0; 6]
                 };
             });
         {
@@ -1491,26 +1503,26 @@ impl Simulation {
             images.par_iter_mut().enumerate().for_each(|(k, g)| {
                 let f = fluid[sources[k] as usize];
                 let [a, b] = mirrors[k].spin2([f[0], f[1]]);
-                *g = [a, b, f[2], 0.0, 0.0];
+                *g = [a, b, f[2], 0.0, 0.0, f[5]];
             });
-            buffers.fill([0.0; 5]);
+            buffers.fill([0.0; 6]);
         }
-        // G.
+        // H = (σ/h²) G, G = 2 m ρ f′(|D̄|²) D̄ / T: the adjoint's weight W(r, h_j) G_j is then
+        // w(q_j) H_j.
         let shear = &self.shear[..total];
         self.shear_g[..n]
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, out)| {
                 let pi = &points[i];
-                let at = kernel.at(pi.h);
-                let w0 = at.w_and_dw(0.0).0;
-                let (mut sa, mut sb, mut st) = (w0 * shear[i][0], w0 * shear[i][1], w0);
+                // w(0) = 1.
+                let (mut sa, mut sb, mut st) = (shear[i][0], shear[i][1], 1.0);
                 for &j in lists.of(i) {
                     if j as usize == i {
                         continue;
                     }
                     let pj = &points[j as usize];
-                    let w = at.w_and_dw(norm(pi.x - pj.x, pi.y - pj.y)).0;
+                    let w = unit(norm(pi.x - pj.x, pi.y - pj.y), pi.inv_h);
                     let d = &shear[j as usize];
                     sa += w * d[0];
                     sb += w * d[1];
@@ -1519,6 +1531,7 @@ impl Simulation {
                 let (da, db) = (sa / st, sb / st);
                 let x = da * da + db * db;
                 let slope = 1.0 / (1.0 + x / SHEAR_SATURATION);
+                // T = (σ/h²) st, so H = 2 m ρ f′ D̄ / st.
                 let f = 2.0 * pi.mass * pi.density * slope * slope / st;
                 *out = [f * da, f * db];
             });
@@ -1531,20 +1544,19 @@ impl Simulation {
             buffers.fill([0.0; 2]);
         }
         // Λ.
-        let g_all = &self.shear_g[..total];
+        let h_all = &self.shear_g[..total];
         let (fluid, ghosts) = self.shear.split_at_mut(n);
         fluid.par_iter_mut().enumerate().for_each(|(i, out)| {
             let pi = &points[i];
-            let w0 = kernel.at(pi.h).w_and_dw(0.0).0;
-            let (mut la, mut lb) = (w0 * g_all[i][0], w0 * g_all[i][1]);
+            let (mut la, mut lb) = (h_all[i][0], h_all[i][1]);
             for &j in lists.of(i) {
                 if j as usize == i {
                     continue;
                 }
                 let pj = &points[j as usize];
-                let w = kernel.at(pj.h).w_and_dw(norm(pi.x - pj.x, pi.y - pj.y)).0;
-                la += w * g_all[j as usize][0];
-                lb += w * g_all[j as usize][1];
+                let w = unit(norm(pi.x - pj.x, pi.y - pj.y), pj.inv_h);
+                la += w * h_all[j as usize][0];
+                lb += w * h_all[j as usize][1];
             }
             out[3] = la;
             out[4] = lb;
@@ -1558,6 +1570,19 @@ impl Simulation {
                 g[3] = a;
                 g[4] = b;
             });
+        // What the force pass's pair terms read, per point: Λ / t, (Λ · D) / t and Λ / Σ w
+        // (see `ForceInputs::at_with`).
+        self.shear.par_iter_mut().for_each(|p| {
+            let [da, db, inv_t, la, lb, inv_w] = *p;
+            *p = [
+                la * inv_t,
+                lb * inv_t,
+                (la * da + lb * db) * inv_t,
+                la * inv_w,
+                lb * inv_w,
+                0.0,
+            ];
+        });
     }
 
     /// Accelerations: the symmetric internal force t with stabilisation, and the bed.
@@ -1727,7 +1752,7 @@ struct ForceInputs<'a> {
     bed: &'a [BedSample],
     surface: &'a crate::bed::BedSurface,
     /// See `Simulation::compute_shear`; empty when the correction is off.
-    shear: &'a [[f64; 5]],
+    shear: &'a [[f64; 6]],
     /// c g / 2ρ*.
     shear_c: f64,
 }
@@ -1896,18 +1921,18 @@ impl ForceInputs<'_> {
             dr += mj * (du * dx + dv * dy) * fi;
             if shear_on {
                 // Λ_i · ∂D_i/∂x_i + Λ_j · ∂D_j/∂x_i of this pair (see `compute_shear`):
-                // ∂D/∂x = [∇W (e − D) + W ∂e/∂x] / t, e = e^{2iθ}, ∂θ/∂x_i = (−dy, dx) / r².
+                // ∂D/∂x = [∇W (e − D) + W ∂e/∂x] / t, e = e^{2iθ}, ∂θ/∂x_i = (−dy, dx) / r²,
+                // and W / t = w(q) / Σ w.
                 let (si, sj) = (&self.shear[i], &self.shear[j as usize]);
                 let inv_r2 = inv_r * inv_r;
                 let (ea, eb) = ((dx * dx - dy * dy) * inv_r2, 2.0 * dx * dy * inv_r2);
-                let wi = unit_w_of::<SHAPE>(r * at_i.inv_h()) * at_i.dw_norm() / at_i.inv_h();
-                let wj = unit_w_of::<SHAPE>(r * nb.inv_h) * nb.dw_norm / nb.inv_h;
-                let radial = (si[3] * (ea - si[0]) + si[4] * (eb - si[1])) * fi * si[2]
-                    + (sj[3] * (ea - sj[0]) + sj[4] * (eb - sj[1])) * fj * sj[2];
+                let wi = unit_w_of::<SHAPE>(r * at_i.inv_h());
+                let wj = unit_w_of::<SHAPE>(r * nb.inv_h);
+                let radial =
+                    (si[0] * ea + si[1] * eb - si[2]) * fi + (sj[0] * ea + sj[1] * eb - sj[2]) * fj;
                 let turn = 2.0
                     * inv_r2
-                    * (wi * si[2] * (si[4] * ea - si[3] * eb)
-                        + wj * sj[2] * (sj[4] * ea - sj[3] * eb));
+                    * (wi * (si[4] * ea - si[3] * eb) + wj * (sj[4] * ea - sj[3] * eb));
                 cx += radial * dx - turn * dy;
                 cy += radial * dy + turn * dx;
             }
