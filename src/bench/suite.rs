@@ -97,6 +97,21 @@ struct Case {
     options: &'static [(&'static str, bool)],
 }
 
+/// Stoker 2D, on its own and with options.
+const STOKER_2D_CASE: Case = Case {
+    name: "stoker_2d",
+    title: "Dam break on a wet bed (Stoker) in a 2D channel 100 x 1 m, depth ratio 0.5",
+    metric: "L1 depth / h_l along the centre line at t = 5 s",
+    reference_text: "Stoker's exact solution; h_l = 1 m, h_r = 0.5 m, dam at 50 m, 200 gauges on y = 0.5 m at the midpoints of [x0 − c_l t, bore + 5 m]",
+    reference: Reference::Exact(stoker_2d_error),
+    scenario: stoker_2d_scenario,
+    quick: &[],
+    default: &[0.2, 0.1, 0.05],
+    full: &[],
+    closed: true,
+    options: &[],
+};
+
 const CASES: &[Case] = &[
     Case {
         name: "ritter_1d",
@@ -124,31 +139,13 @@ const CASES: &[Case] = &[
         closed: true,
         options: &[],
     },
-    Case {
-        name: "stoker_2d",
-        title: "Dam break on a wet bed (Stoker) in a 2D channel 100 x 1 m, depth ratio 0.5",
-        metric: "L1 depth / h_l along the centre line at t = 5 s",
-        reference_text: "Stoker's exact solution; h_l = 1 m, h_r = 0.5 m, dam at 50 m, 200 gauges on y = 0.5 m at the midpoints of [x0 − c_l t, bore + 5 m]",
-        reference: Reference::Exact(stoker_2d_error),
-        scenario: stoker_2d_scenario,
-        quick: &[],
-        default: &[0.2, 0.1, 0.05],
-        full: &[],
-        closed: true,
-        options: &[],
-    },
+    STOKER_2D_CASE,
     Case {
         name: "stoker_2d_lattice_shear",
         title: "Stoker 2D as above, with `numerics.lattice_shear_correction` (the baseline without it)",
-        metric: "L1 depth / h_l along the centre line at t = 5 s",
         reference_text: "Stoker's exact solution, as stoker_2d",
-        reference: Reference::Exact(stoker_2d_error),
-        scenario: stoker_2d_scenario,
-        quick: &[],
-        default: &[0.2, 0.1, 0.05],
-        full: &[],
-        closed: true,
         options: &[("lattice_shear_correction", true)],
+        ..STOKER_2D_CASE
     },
     Case {
         name: "lake_at_rest_1d",
