@@ -132,13 +132,13 @@ pub struct Simulation {
     pair_points: Vec<PairPoint>,
     /// Velocity gradients, row-major [∂u/∂x, ∂u/∂y, ∂v/∂x, ∂v/∂y].
     velocity_gradient: Vec<[f64; 4]>,
-    /// The lattice-shear correction, per point (empty when it is off; rebuilt every step):
-    /// [D_a, D_b, 1 / t, Λ_a, Λ_b, 1 / Σ w(q)] (t = Σ W = σ/h² Σ w) while `compute_shear`
-    /// runs, then what the force pass reads: [Λ_a / t, Λ_b / t, (Λ · D) / t, Λ_a / Σ w,
-    /// Λ_b / Σ w, 0].
-    shear: Vec<[f64; 6]>,
-    /// Per point, the correction's H = (σ/h²) 2 m ρ f′(|D̄|²) D̄ / T.
-    shear_g: Vec<[f64; 2]>,
+    /// The lattice-shear correction, per point (all three empty when it is off; rebuilt every
+    /// step, see `compute_shear`): D and its sums,
+    shear: Vec<ShearPoint>,
+    /// H = (σ/h²) 2 m ρ f′(|D̄|²) D̄ / T, the adjoint's input,
+    shear_h: Vec<[f64; 2]>,
+    /// and what the force pass reads.
+    shear_terms: Vec<ShearTerms>,
     /// R^{4/3} of each fluid particle for the friction (R the hydraulic radius), and whether
     /// it still matches the densities and the particles (see `update_friction_radius`).
     friction_radius_power: Vec<f64>,
@@ -270,7 +270,8 @@ impl Simulation {
             pair_points: Vec::new(),
             velocity_gradient: vec![[0.0; 4]; n],
             shear: Vec::new(),
-            shear_g: Vec::new(),
+            shear_h: Vec::new(),
+            shear_terms: Vec::new(),
             friction_radius_power: Vec::new(),
             friction_radius_valid: false,
             search_radius: vec![0.0; n],
@@ -1422,13 +1423,14 @@ impl Simulation {
                 }
             });
         self.lists_pruned = true;
-        let (fluid, ghosts) = self.velocity_gradient.split_at_mut(n);
-        let (sources, mirrors) = (&self.ghost_source, &self.ghost_mirror);
         // Only the mirrored ghosts: reservoir and outfall points after them keep a zero gradient.
-        let ghosts = &mut ghosts[..sources.len()];
-        ghosts.par_iter_mut().enumerate().for_each(|(k, g)| {
-            *g = mirrors[k].gradient(fluid[sources[k] as usize]);
-        });
+        let mirrors = &self.ghost_mirror;
+        mirror_to_ghosts(
+            &mut self.velocity_gradient,
+            n,
+            &self.ghost_source,
+            |k, g| mirrors[k].gradient(*g),
+        );
     }
 
     /// The lattice-shear correction: the energy −c (g / 2ρ*) Σ_i m_i ρ_i f(|D̄_i|²) added to
@@ -1456,14 +1458,18 @@ impl Simulation {
         let total = self.x.len();
         let points = &self.pair_points[..total];
         let lists = &self.lists;
-        let (sources, mirrors) = (&self.ghost_source, &self.ghost_mirror);
-        let mirrored = sources.len();
+        let (sources, mirrors) = (&self.ghost_source[..], &self.ghost_mirror[..]);
         // W = σ/h² w(q): the sums take w(q) (the cubic spline's, the only kernel fitted), and
         // σ/h² where a sum is not a ratio.
         let unit = |r: f64, inv_h: f64| unit_w_of::<CUBIC_SPLINE>(r * inv_h);
-        let w_norm = |p: &PairPoint| p.dw_norm / p.inv_h;
-        self.shear.resize(total, [0.0; 6]);
-        self.shear_g.resize(total, [0.0; 2]);
+        // The points after the mirrored ghosts (buffers, reservoirs, outfalls) take no part:
+        // their entries stay zero.
+        self.shear_h.clear();
+        self.shear_h.resize(total, [0.0; 2]);
+        self.shear.clear();
+        self.shear.resize(total, ShearPoint::default());
+        self.shear_terms.clear();
+        self.shear_terms.resize(total, ShearTerms::default());
         // D, 1 / t and 1 / Σ w.
         self.shear[..n]
             .par_iter_mut()
@@ -1484,50 +1490,27 @@ impl Simulation {
                     wb += w_r2 * 2.0 * dx * dy;
                     wt += w;
                 }
-                *out = if wt > 0.0 {
-                    [
-                        wa / wt,
-                        wb / wt,
-                        1.0 / (w_norm(pi) * wt),
-                        0.0,
-                        0.0,
-                        1.0 / wt,
-                    ]
-                } else {
-                    [0.0; 6]
-                };
+                if wt > 0.0 {
+                    *out = ShearPoint {
+                        d: [wa / wt, wb / wt],
+                        inv_t: pi.inv_h / (pi.dw_norm * wt),
+                        inv_w: 1.0 / wt,
+                    };
+                }
             });
-        {
-            let (fluid, ghosts) = self.shear.split_at_mut(n);
-            let (images, buffers) = ghosts[..total - n].split_at_mut(mirrored);
-            images.par_iter_mut().enumerate().for_each(|(k, g)| {
-                let f = fluid[sources[k] as usize];
-                let [a, b] = mirrors[k].spin2([f[0], f[1]]);
-                *g = [a, b, f[2], 0.0, 0.0, f[5]];
-            });
-            buffers.fill([0.0; 6]);
-        }
+        mirror_to_ghosts(&mut self.shear, n, sources, |k, p| ShearPoint {
+            d: mirrors[k].spin2(p.d),
+            ..*p
+        });
         // H = (σ/h²) G, G = 2 m ρ f′(|D̄|²) D̄ / T: the adjoint's weight W(r, h_j) G_j is then
         // w(q_j) H_j.
-        let shear = &self.shear[..total];
-        self.shear_g[..n]
+        let shear = &self.shear[..];
+        self.shear_h[..n]
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, out)| {
                 let pi = &points[i];
-                // w(0) = 1.
-                let (mut sa, mut sb, mut st) = (shear[i][0], shear[i][1], 1.0);
-                for &j in lists.of(i) {
-                    if j as usize == i {
-                        continue;
-                    }
-                    let pj = &points[j as usize];
-                    let w = unit(norm(pi.x - pj.x, pi.y - pj.y), pi.inv_h);
-                    let d = &shear[j as usize];
-                    sa += w * d[0];
-                    sb += w * d[1];
-                    st += w;
-                }
+                let ([sa, sb], st) = kernel_sum(points, lists, i, WeightAt::Own, |j| shear[j].d);
                 let (da, db) = (sa / st, sb / st);
                 let x = da * da + db * db;
                 let slope = 1.0 / (1.0 + x / SHEAR_SATURATION);
@@ -1535,53 +1518,26 @@ impl Simulation {
                 let f = 2.0 * pi.mass * pi.density * slope * slope / st;
                 *out = [f * da, f * db];
             });
-        {
-            let (fluid, ghosts) = self.shear_g.split_at_mut(n);
-            let (images, buffers) = ghosts[..total - n].split_at_mut(mirrored);
-            images.par_iter_mut().enumerate().for_each(|(k, g)| {
-                *g = mirrors[k].spin2(fluid[sources[k] as usize]);
-            });
-            buffers.fill([0.0; 2]);
-        }
-        // Λ.
-        let h_all = &self.shear_g[..total];
-        let (fluid, ghosts) = self.shear.split_at_mut(n);
-        fluid.par_iter_mut().enumerate().for_each(|(i, out)| {
-            let pi = &points[i];
-            let (mut la, mut lb) = (h_all[i][0], h_all[i][1]);
-            for &j in lists.of(i) {
-                if j as usize == i {
-                    continue;
-                }
-                let pj = &points[j as usize];
-                let w = unit(norm(pi.x - pj.x, pi.y - pj.y), pj.inv_h);
-                la += w * h_all[j as usize][0];
-                lb += w * h_all[j as usize][1];
-            }
-            out[3] = la;
-            out[4] = lb;
-        });
-        ghosts[..mirrored]
+        mirror_to_ghosts(&mut self.shear_h, n, sources, |k, h| mirrors[k].spin2(*h));
+        // Λ, straight into the force pass's terms.
+        let h_all = &self.shear_h[..];
+        self.shear_terms[..n]
             .par_iter_mut()
             .enumerate()
-            .for_each(|(k, g)| {
-                let f = &fluid[sources[k] as usize];
-                let [a, b] = mirrors[k].spin2([f[3], f[4]]);
-                g[3] = a;
-                g[4] = b;
+            .for_each(|(i, out)| {
+                let ([la, lb], _) = kernel_sum(points, lists, i, WeightAt::Neighbour, |j| h_all[j]);
+                let ShearPoint { d, inv_t, inv_w } = shear[i];
+                *out = ShearTerms {
+                    lambda_t: [la * inv_t, lb * inv_t],
+                    lambda_d_t: (la * d[0] + lb * d[1]) * inv_t,
+                    lambda_w: [la * inv_w, lb * inv_w],
+                };
             });
-        // What the force pass's pair terms read, per point: Λ / t, (Λ · D) / t and Λ / Σ w
-        // (see `ForceInputs::at_with`).
-        self.shear.par_iter_mut().for_each(|p| {
-            let [da, db, inv_t, la, lb, inv_w] = *p;
-            *p = [
-                la * inv_t,
-                lb * inv_t,
-                (la * da + lb * db) * inv_t,
-                la * inv_w,
-                lb * inv_w,
-                0.0,
-            ];
+        // Λ and D are mirrored alike, so Λ · D is the source's.
+        mirror_to_ghosts(&mut self.shear_terms, n, sources, |k, t| ShearTerms {
+            lambda_t: mirrors[k].spin2(t.lambda_t),
+            lambda_d_t: t.lambda_d_t,
+            lambda_w: mirrors[k].spin2(t.lambda_w),
         });
     }
 
@@ -1613,7 +1569,7 @@ impl Simulation {
             bed: &self.bed_under,
             surface: &self.bed,
             shear: if self.params.shear_correction != 0.0 {
-                &self.shear[..total]
+                &self.shear_terms[..total]
             } else {
                 &[]
             },
@@ -1752,7 +1708,7 @@ struct ForceInputs<'a> {
     bed: &'a [BedSample],
     surface: &'a crate::bed::BedSurface,
     /// See `Simulation::compute_shear`; empty when the correction is off.
-    shear: &'a [[f64; 6]],
+    shear: &'a [ShearTerms],
     /// c g / 2ρ*.
     shear_c: f64,
 }
@@ -1929,10 +1885,10 @@ impl ForceInputs<'_> {
                 let wi = unit_w_of::<SHAPE>(r * at_i.inv_h());
                 let wj = unit_w_of::<SHAPE>(r * nb.inv_h);
                 let radial =
-                    (si[0] * ea + si[1] * eb - si[2]) * fi + (sj[0] * ea + sj[1] * eb - sj[2]) * fj;
-                let turn = 2.0
-                    * inv_r2
-                    * (wi * (si[4] * ea - si[3] * eb) + wj * (sj[4] * ea - sj[3] * eb));
+                    |s: &ShearTerms| s.lambda_t[0] * ea + s.lambda_t[1] * eb - s.lambda_d_t;
+                let turn = |s: &ShearTerms| s.lambda_w[1] * ea - s.lambda_w[0] * eb;
+                let radial = radial(si) * fi + radial(sj) * fj;
+                let turn = 2.0 * inv_r2 * (wi * turn(si) + wj * turn(sj));
                 cx += radial * dx - turn * dy;
                 cy += radial * dy + turn * dx;
             }
@@ -2045,6 +2001,78 @@ fn typical(radius: &[f64], scratch: &mut Vec<f64>) -> f64 {
     let largest = radius.par_iter().cloned().reduce(|| 0.0, f64::max);
     let v = if largest <= 1.5 * p90 { largest } else { p90 };
     v.max(1e-12)
+}
+
+/// A point's sums for the lattice-shear correction (see `Simulation::compute_shear`): its D,
+/// and 1 / t and 1 / Σ w (t = Σ_j W_ij = σ/h² Σ_j w(q_ij), j ≠ i).
+#[derive(Debug, Clone, Copy, Default)]
+struct ShearPoint {
+    d: [f64; 2],
+    inv_t: f64,
+    inv_w: f64,
+}
+
+/// What the force pass reads of a point for the lattice-shear correction: Λ / t, (Λ · D) / t
+/// and Λ / Σ w.
+#[derive(Debug, Clone, Copy, Default)]
+struct ShearTerms {
+    lambda_t: [f64; 2],
+    lambda_d_t: f64,
+    lambda_w: [f64; 2],
+}
+
+/// Whose smoothing length a pair's weight takes in [`kernel_sum`].
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum WeightAt {
+    Own,
+    Neighbour,
+}
+
+/// (Σ_j w(q_ij) v_j, Σ_j w(q_ij)) over point i and its listed neighbours (w(0) = 1 for i
+/// itself), q at i's own smoothing length or at each neighbour's: the lattice-shear
+/// correction's kernel average and its adjoint (the cubic spline's w, the only kernel fitted).
+fn kernel_sum(
+    points: &[PairPoint],
+    lists: &NeighbourLists,
+    i: usize,
+    at: WeightAt,
+    value: impl Fn(usize) -> [f64; 2],
+) -> ([f64; 2], f64) {
+    let pi = &points[i];
+    let ([mut a, mut b], mut t) = (value(i), 1.0);
+    for &j in lists.of(i) {
+        let j = j as usize;
+        if j == i {
+            continue;
+        }
+        let pj = &points[j];
+        let inv_h = if at == WeightAt::Own {
+            pi.inv_h
+        } else {
+            pj.inv_h
+        };
+        let w = unit_w_of::<CUBIC_SPLINE>(norm(pi.x - pj.x, pi.y - pj.y) * inv_h);
+        let v = value(j);
+        a += w * v[0];
+        b += w * v[1];
+        t += w;
+    }
+    ([a, b], t)
+}
+
+/// The first `source.len()` ghosts after the `n` fluid points of `points` ← `image(k, their
+/// source)`, in parallel; the points after them are left as they are.
+fn mirror_to_ghosts<T: Copy + Send + Sync>(
+    points: &mut [T],
+    n: usize,
+    source: &[u32],
+    image: impl Fn(usize, &T) -> T + Sync,
+) {
+    let (fluid, ghosts) = points.split_at_mut(n);
+    ghosts[..source.len()]
+        .par_iter_mut()
+        .enumerate()
+        .for_each(|(k, g)| *g = image(k, &fluid[source[k] as usize]));
 }
 
 /// ghost k ← fluid[source k], in parallel.
