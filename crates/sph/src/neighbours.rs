@@ -435,6 +435,79 @@ impl NeighbourLists {
     }
 }
 
+/// The places some particle's support may reach, as flags on a coarse grid: a bin is flagged
+/// where a disc |x − x_i| < r_i overlaps it (the disc's bounding square of bins, so the flags
+/// cover a little more than the discs: what they leave out no disc reaches).
+///
+/// Why: the ghosts are found for the largest search radius of the step, and at a thin front
+/// one particle's radius can be ten times the typical one; every particle that far from a
+/// wall then made ghosts that no support reached (EA test 3 at 2 m: 5,452 ghosts of which 432
+/// were in a list, for 2,300 particles). The cover tells which of them to keep.
+#[derive(Debug, Default, Clone)]
+pub struct SupportCover {
+    origin: [f64; 2],
+    inv_bin: f64,
+    nx: usize,
+    ny: usize,
+    flags: Vec<bool>,
+}
+
+impl SupportCover {
+    /// Clear the cover and lay it over the box `[x0, y0, x1, y1]` in square bins of `bin` m,
+    /// coarser if that would take more than `max_bins` bins.
+    pub fn reset(&mut self, [x0, y0, x1, y1]: [f64; 4], bin: f64, max_bins: usize) {
+        let (width, height) = ((x1 - x0).max(0.0), (y1 - y0).max(0.0));
+        let mut bin = bin;
+        loop {
+            self.nx = (width / bin) as usize + 1;
+            self.ny = (height / bin) as usize + 1;
+            if self.nx.saturating_mul(self.ny) <= max_bins.max(1) {
+                break;
+            }
+            bin *= 1.5;
+        }
+        self.origin = [x0, y0];
+        self.inv_bin = 1.0 / bin;
+        self.flags.clear();
+        self.flags.resize(self.nx * self.ny, false);
+    }
+
+    /// The bins from coordinate `lo` to `hi` along an axis of `count` bins from `origin`,
+    /// clamped to the grid; `None` if the range misses it.
+    fn span(&self, lo: f64, hi: f64, origin: f64, count: usize) -> Option<(usize, usize)> {
+        let (a, b) = ((lo - origin) * self.inv_bin, (hi - origin) * self.inv_bin);
+        if !(b >= 0.0 && a < count as f64) {
+            return None;
+        }
+        Some((a.max(0.0) as usize, (b as usize).min(count - 1)))
+    }
+
+    /// Flag the bins the disc of radius `r` about (x, y) overlaps.
+    pub fn cover_disc(&mut self, x: f64, y: f64, r: f64) {
+        let (Some((c0, c1)), Some((r0, r1))) = (
+            self.span(x - r, x + r, self.origin[0], self.nx),
+            self.span(y - r, y + r, self.origin[1], self.ny),
+        ) else {
+            return;
+        };
+        for row in r0..=r1 {
+            self.flags[row * self.nx + c0..=row * self.nx + c1].fill(true);
+        }
+    }
+
+    /// Whether a flagged bin holds (x, y): if not, no covered disc reaches it (nor any point
+    /// off the box).
+    pub fn covers(&self, x: f64, y: f64) -> bool {
+        match (
+            self.span(x, x, self.origin[0], self.nx),
+            self.span(y, y, self.origin[1], self.ny),
+        ) {
+            (Some((c, _)), Some((r, _))) => self.flags[r * self.nx + c],
+            _ => false,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -468,5 +541,33 @@ mod tests {
                 .collect();
             assert_eq!(got, want, "particle {i}");
         }
+    }
+
+    /// Every point inside a covered disc is covered, whatever the bins (coarsened here by the
+    /// cap on their number), and a point far from every disc is not.
+    #[test]
+    fn the_support_cover_covers_its_discs() {
+        let discs = [(3.0, 4.0, 2.5), (40.0, 10.0, 0.3), (-5.0, 30.0, 12.0)];
+        for max_bins in [10_000, 50] {
+            let mut cover = SupportCover::default();
+            cover.reset([-20.0, -5.0, 60.0, 45.0], 1.0, max_bins);
+            for &(x, y, r) in &discs {
+                cover.cover_disc(x, y, r);
+            }
+            for k in 0..2000 {
+                // Points on a spiral over the box.
+                let (a, d) = (k as f64 * 0.37, k as f64 * 0.03);
+                let (px, py) = (20.0 + d * a.cos(), 20.0 + d * a.sin());
+                let inside = discs.iter().any(|&(x, y, r)| (px - x).hypot(py - y) < r);
+                if inside {
+                    assert!(cover.covers(px, py), "({px}, {py}) bins cap {max_bins}");
+                }
+            }
+        }
+        let mut cover = SupportCover::default();
+        cover.reset([-20.0, -5.0, 60.0, 45.0], 1.0, 10_000);
+        cover.cover_disc(3.0, 4.0, 2.5);
+        assert!(!cover.covers(30.0, 30.0) && !cover.covers(3.0, 8.0));
+        assert!(cover.covers(3.0, 4.0) && !cover.covers(100.0, 4.0));
     }
 }

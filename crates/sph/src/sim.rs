@@ -13,7 +13,7 @@ use crate::boundaries::{OpenBoundaries, PointState};
 use crate::kernel::{
     gradient_factor_of, unit_w_of, Kernel, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D,
 };
-use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, CHUNK};
+use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, SupportCover, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_results::PassWall;
 use floodsph_scenario::{KernelShape, ManningField, Prepared, Stabilization};
@@ -192,6 +192,8 @@ pub struct Simulation {
     scratch_u32: Vec<u32>,
     /// Ghosts found per block of particles (reused).
     ghost_blocks: Vec<Vec<(u32, Mirror)>>,
+    /// Where the supports reach beyond the walls, for the ghosts to keep (see `add_ghosts`).
+    support_cover: SupportCover,
     pub(crate) t: f64,
     pub(crate) steps: u64,
     /// Steps reflected at a wall (the particle would otherwise have crossed it).
@@ -299,6 +301,7 @@ impl Simulation {
             scratch_f64: Vec::new(),
             scratch_u32: Vec::new(),
             ghost_blocks: Vec::new(),
+            support_cover: SupportCover::default(),
             t: 0.0,
             steps: 0,
             wall_reflections: 0,
@@ -731,7 +734,7 @@ impl Simulation {
                     r
                 }
             }));
-        self.add_ghosts();
+        self.add_ghosts(cell_size);
         self.cells
             .build(&self.x, &self.y, &self.search_radius, cell_size);
         // A ghost lists at its source's radius; the other points (buffers, outfalls) at their
@@ -927,8 +930,15 @@ impl Simulation {
     /// 2 max(H_i, H_j) of it, and i is at least as far from the ghost as j is from the wall.
     /// The walls are looked up in parallel, block by block into reused buffers; the ghosts are
     /// then appended in particle order.
+    ///
+    /// The walls are searched at the step's largest radius, and a ghost is kept if it lies
+    /// within its source's own search radius of the domain (closer than 2 r_s to its source:
+    /// the domain's nearest point is halfway, for a mirror across one wall or, in a right
+    /// corner, across two) or in a bin of the cover of the supports that leave the domain
+    /// (bins of `bin` m). The others are in no list and in no reading's kernel: dropping them
+    /// leaves every list's entries and their order as they were.
     #[inline(never)]
-    fn add_ghosts(&mut self) {
+    fn add_ghosts(&mut self, bin: f64) {
         let n = self.n;
         let reach = self.search_radius[..n]
             .par_iter()
@@ -950,10 +960,48 @@ impl Simulation {
             });
         let dpd = self.params.density_per_depth;
         let blocks = std::mem::take(&mut self.ghost_blocks);
+        // Within the source's own reach of the domain.
+        let own =
+            |(sx, sy, r): (f64, f64, f64), (gx, gy): (f64, f64)| norm(gx - sx, gy - sy) < 2.0 * r;
+        // The box of the ghosts their sources' own radius does not keep.
+        let inf = f64::INFINITY;
+        let (mut doubtful, mut bounds) = (0usize, [inf, inf, -inf, -inf]);
+        for &(src, mirror) in blocks.iter().flatten() {
+            let s = src as usize;
+            let (gx, gy) = mirror.point(self.x[s], self.y[s]);
+            if !own((x[s], y[s], self.search_radius[s]), (gx, gy)) {
+                doubtful += 1;
+                bounds = [
+                    bounds[0].min(gx),
+                    bounds[1].min(gy),
+                    bounds[2].max(gx),
+                    bounds[3].max(gy),
+                ];
+            }
+        }
+        let mut cover = std::mem::take(&mut self.support_cover);
+        if doubtful > 0 {
+            cover.reset(bounds, bin, 4 * doubtful + 1024);
+            // Only a support that some edge cuts can reach beyond a wall.
+            let near = &mut self.scratch_u32;
+            near.clear();
+            near.par_extend((0..n as u32).into_par_iter().filter(|&i| {
+                let i = i as usize;
+                !walls.far_from_walls(x[i], y[i], self.search_radius[i])
+            }));
+            for &i in near.iter() {
+                let i = i as usize;
+                cover.cover_disc(x[i], y[i], self.search_radius[i]);
+            }
+        }
         for block in &blocks {
             for &(src, mirror) in block {
                 let s = src as usize;
                 let (gx, gy) = mirror.point(self.x[s], self.y[s]);
+                let source = (self.x[s], self.y[s], self.search_radius[s]);
+                if doubtful > 0 && !own(source, (gx, gy)) && !cover.covers(gx, gy) {
+                    continue;
+                }
                 // A wall's ghost stands on its source's bed, so the mirrored surface is level
                 // with the real one; an open edge's copy continues the bed's slope, so the
                 // surface continues as it runs.
@@ -982,8 +1030,9 @@ impl Simulation {
                 self.ghost_mirror.push(mirror);
             }
         }
-        // The blocks keep their buffers for the next step.
+        // The blocks and the cover keep their buffers for the next step.
         self.ghost_blocks = blocks;
+        self.support_cover = cover;
         // The buffers of inflow and level boundaries, after the ghosts.
         let buffers = self.open.buffers(&self.stage, reach, &self.bed);
         for p in buffers {
@@ -2262,5 +2311,74 @@ mod tests {
             }
             assert!((v - exact).abs() <= 1e-9 * exact, "dt {dt}: {v} vs {exact}");
         }
+    }
+}
+
+/// The ghosts `add_ghosts` leaves out are in no list: farther from every fluid particle than
+/// both the particle's search radius and their source's (the wide radii, which bound the
+/// narrow lists' too), on a scene whose thin fronts make the step's largest radius many times
+/// the typical one.
+#[cfg(test)]
+mod ghost_tests {
+    use super::*;
+
+    #[test]
+    fn the_ghosts_left_out_are_in_no_support() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
+        let path = std::path::Path::new(dir).join("paper_ea3_case1.json");
+        let json = std::fs::read_to_string(&path).unwrap();
+        let prepared = floodsph_scenario::prepare(
+            &floodsph_scenario::parse(&json).unwrap(),
+            floodsph_scenario::FileAccess::RelativeTo(std::path::Path::new(dir)),
+        )
+        .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let mut sim = Simulation::from_scenario(&prepared, &pool).unwrap();
+        let (mut dropped, mut kept) = (0usize, 0usize);
+        for t in [300.0, 350.0, 400.0] {
+            sim.advance_to(t, &pool).unwrap();
+            // The last step's points are still in place after it: fluid, then the ghosts.
+            let n = sim.n;
+            let (x, y, radius) = (&sim.x, &sim.y, &sim.search_radius);
+            let reach = radius[..n].iter().cloned().fold(0.0, f64::max);
+            let typical = radius[..n].iter().sum::<f64>() / n as f64;
+            assert!(
+                reach > 4.0 * typical,
+                "no wide support at {t} s: {reach} m, typical {typical} m"
+            );
+            let ghosts = sim.ghost_source.len();
+            let kept_points: std::collections::HashSet<(u64, u64)> = (n..n + ghosts)
+                .map(|k| (x[k].to_bits(), y[k].to_bits()))
+                .collect();
+            kept += ghosts;
+            let mut mirrors = [Mirror::across([1.0, 0.0], [0.0, 0.0]); MAX_GHOSTS_PER_PARTICLE];
+            for s in 0..n {
+                let count = sim.walls.ghosts(x[s], y[s], reach, &mut mirrors);
+                for mirror in &mirrors[..count] {
+                    let (gx, gy) = mirror.point(x[s], y[s]);
+                    if kept_points.contains(&(gx.to_bits(), gy.to_bits())) {
+                        continue;
+                    }
+                    dropped += 1;
+                    for i in 0..n {
+                        let r = norm(x[i] - gx, y[i] - gy);
+                        assert!(
+                            r >= radius[i].max(radius[s]),
+                            "a ghost of {s} left out at {r} m of particle {i} (radii {}, {})",
+                            radius[i],
+                            radius[s]
+                        );
+                    }
+                }
+            }
+        }
+        println!("{kept} ghosts kept, {dropped} left out");
+        assert!(
+            dropped > kept,
+            "the test left out too few ghosts to show anything"
+        );
     }
 }
