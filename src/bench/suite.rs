@@ -38,9 +38,11 @@ pub struct SuiteArgs {
     /// Only these cases (comma-separated names; `--list` shows them).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
-    /// Folder for speed-vs-error.md and speed-vs-error/*.svg.
-    #[arg(long, default_value = "docs")]
-    pub out: PathBuf,
+    /// Folder for speed-vs-error.md and speed-vs-error/*.svg (default: docs for the whole
+    /// suite; the work folder for `--quick` or `--only`, which would otherwise overwrite the
+    /// whole suite's docs/speed-vs-error.md with a part of it).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Folder for the generated scenario files and the runs' outputs (default: a folder in the
     /// system's temporary directory).
     #[arg(long)]
@@ -982,13 +984,18 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
     }
     let total_s = started.elapsed().as_secs_f64();
     let load_after = super::load_average();
-    let plots = args.out.join("speed-vs-error");
+    let out = match &args.out {
+        Some(out) => out.clone(),
+        None if args.quick || !args.only.is_empty() => work.clone(),
+        None => PathBuf::from("docs"),
+    };
+    let plots = out.join("speed-vs-error");
     std::fs::create_dir_all(&plots).with_context(|| format!("creating {}", plots.display()))?;
     for r in &results {
         plot_front(&plots.join(format!("{}.svg", r.case.name)), r, args)?;
     }
     let md = markdown(&results, args, total_s, &load_before, &load_after)?;
-    let path = args.out.join("speed-vs-error.md");
+    let path = out.join("speed-vs-error.md");
     std::fs::write(&path, md).with_context(|| format!("writing {}", path.display()))?;
     eprintln!("wrote {} ({total_s:.0} s)", path.display());
     Ok(())
