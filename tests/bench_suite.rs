@@ -39,6 +39,39 @@ fn quick_stoker_writes_a_table_with_a_finite_error_and_a_plot() {
     assert!(svg.starts_with("<svg"), "{}", &svg[..svg.len().min(200)]);
 }
 
+/// A part of the suite without `--out` writes to its work folder, not over docs/ (run from a
+/// folder with a docs/speed-vs-error.md, which must come out untouched).
+#[test]
+fn a_part_of_the_suite_leaves_docs_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let docs = dir.path().join("docs");
+    std::fs::create_dir_all(&docs).unwrap();
+    std::fs::write(docs.join("speed-vs-error.md"), "the whole suite\n").unwrap();
+    let work = dir.path().join("work");
+    let output = Command::new(env!("CARGO_BIN_EXE_floodsph"))
+        .current_dir(dir.path())
+        .args(["bench", "suite", "--quick", "--only", "ritter_1d", "--work"])
+        .arg(&work)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert_eq!(
+        std::fs::read_to_string(docs.join("speed-vs-error.md")).unwrap(),
+        "the whole suite\n"
+    );
+    assert!(!docs.join("speed-vs-error").exists());
+    let md = std::fs::read_to_string(work.join("speed-vs-error.md")).unwrap();
+    assert!(
+        md.contains("## ritter_1d") && !md.contains("## stoker_1d"),
+        "{md}"
+    );
+    assert!(String::from_utf8_lossy(&output.stderr).contains("speed-vs-error.md"));
+}
+
 #[test]
 fn an_unknown_case_is_refused_with_the_names() {
     let out = Command::new(env!("CARGO_BIN_EXE_floodsph"))
