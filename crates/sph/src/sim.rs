@@ -176,7 +176,15 @@ pub struct Simulation {
     pub(crate) vy: Vec<f64>,
     pub(crate) ax: Vec<f64>,
     ay: Vec<f64>,
-    drho_dt: Vec<f64>,
+    /// dρ̃/dt from the last force pass, with h following ρ̃: the next step's warm start for
+    /// the density's Newton–Raphson (see `compute_density`).
+    smoothing_rate: Vec<f64>,
+    /// Dρ̃ / α̃ of each fluid particle from this step's density pass, which turns the rate of
+    /// Σ min(m_i, m_j) W at fixed h into dρ̃/dt (1 where h is pinned at a limit).
+    smoothing_rate_factor: Vec<f64>,
+    /// ρ̃ = constant / h^D a step before the current one (0: none yet), and that step's Δt.
+    previous_smoothing: Vec<f64>,
+    previous_dt: f64,
     /// Stable particle identity (its index at creation), carried through reordering.
     pub(crate) id: Vec<u32>,
     // Ghosts: source particle and mirror.
@@ -291,7 +299,10 @@ impl Simulation {
             vy: seed.vy,
             ax: vec![0.0; n],
             ay: vec![0.0; n],
-            drho_dt: vec![0.0; n],
+            smoothing_rate: vec![0.0; n],
+            smoothing_rate_factor: vec![1.0; n],
+            previous_smoothing: vec![0.0; n],
+            previous_dt: 0.0,
             id: (0..n as u32).collect(),
             ghost_source: Vec::new(),
             ghost_mirror: Vec::new(),
@@ -684,19 +695,35 @@ impl Simulation {
         self.wide_search_steps = self.wide_search_steps.saturating_sub(1);
         self.search_radius.truncate(n);
         self.search_radius.resize(n, 0.0);
-        let (drho_dt, constant, current_h, floor) = (
-            &self.drho_dt,
+        let previous_dt = std::mem::replace(&mut self.previous_dt, dt);
+        let (smoothing_rate, constant, current_h, floor) = (
+            &self.smoothing_rate,
             &self.smoothing_constant,
             &self.smoothing_length,
             &self.smoothing_floor,
         );
-        (&mut self.density[..n], &mut self.search_radius[..n])
+        (
+            &mut self.density[..n],
+            &mut self.search_radius[..n],
+            &mut self.previous_smoothing[..n],
+        )
             .into_par_iter()
             .enumerate()
-            .for_each(|(i, (rho, radius))| {
-                let predicted = (*rho + dt * drho_dt[i]).clamp(0.5 * *rho, 2.0 * *rho);
-                // ρ̃ = constant / h^D compresses as ρ does.
-                let smoothing = constant[i] / current_h[i].powi(p.dim as i32) * (predicted / *rho);
+            .for_each(|(i, (rho, radius, previous))| {
+                let current = constant[i] / current_h[i].powi(p.dim as i32);
+                let rate = smoothing_rate[i];
+                // The parabola through ρ̃'s last two values with the rate's slope at the
+                // current one: on real terrain the line alone left most particles' residual
+                // at 1e-6 to 1e-4, above the tolerance, and a second sum to pay (EA test 3
+                // case 1: 1.98 sums a particle, 1.61 with the parabola and the exact rate).
+                let curvature = if *previous > 0.0 && previous_dt > 0.0 {
+                    (*previous - current + rate * previous_dt) / (previous_dt * previous_dt)
+                } else {
+                    0.0
+                };
+                *previous = current;
+                let smoothing =
+                    (current + dt * rate + curvature * dt * dt).clamp(0.5 * current, 2.0 * current);
                 let h = smoothing_length_of(p, constant[i], smoothing)
                     .max(current_h[i])
                     .max(floor[i]);
@@ -783,7 +810,7 @@ impl Simulation {
     /// appends or removes particles goes through this list; the other per-particle arrays
     /// (pressure, velocity gradients, bed samples, signal speeds) are recomputed every step and
     /// resized to `n` by `permute`.
-    pub(crate) fn carried_arrays(&mut self) -> ([&mut Vec<f64>; 15], &mut Vec<u32>) {
+    pub(crate) fn carried_arrays(&mut self) -> ([&mut Vec<f64>; 16], &mut Vec<u32>) {
         (
             [
                 &mut self.x,
@@ -800,7 +827,8 @@ impl Simulation {
                 &mut self.search_radius,
                 &mut self.ax,
                 &mut self.ay,
-                &mut self.drho_dt,
+                &mut self.smoothing_rate,
+                &mut self.previous_smoothing,
             ],
             &mut self.id,
         )
@@ -883,7 +911,8 @@ impl Simulation {
         retain(&mut self.bed_under, keep);
         retain(&mut self.ax, keep);
         retain(&mut self.ay, keep);
-        retain(&mut self.drho_dt, keep);
+        retain(&mut self.smoothing_rate, keep);
+        retain(&mut self.previous_smoothing, keep);
         retain(&mut self.id, keep);
         retain(&mut self.exited, keep);
         self.n = self.x.len();
@@ -918,7 +947,8 @@ impl Simulation {
             self.bed_under.push(b);
             self.ax.push(0.0);
             self.ay.push(0.0);
-            self.drho_dt.push(0.0);
+            self.smoothing_rate.push(0.0);
+            self.previous_smoothing.push(0.0);
             self.id.push(self.next_id);
             self.next_id += 1;
             self.exited.push(None);
@@ -1234,112 +1264,128 @@ impl Simulation {
         }
         let (bed_z, slope) = (&self.bed_z[..total], &self.bed_slope[..]);
         self.force_bed.resize(total, 0.0);
+        self.smoothing_rate_factor.resize(n, 1.0);
         let narrow_limit_reached = (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
             &mut self.pressure[..n],
             &mut self.force_bed[..n],
+            &mut self.smoothing_rate_factor[..n],
         )
             .into_par_iter()
             .enumerate()
-            .map(|(i, (rho_out, h_out, pressure_out, force_bed_out))| {
-                let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
-                let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
-                // The search radius covers the floor (`prepare_neighbours`).
-                let h_floor = floor[i].min(h_limit);
-                let reach = 2.0 * h_limit;
-                let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
-                let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
-                PAIRS.with_borrow_mut(|buffer| {
-                    // Every candidate is written and the write position advances only for
-                    // those within reach (nearly all): no `push` and its capacity test.
-                    let list = lists.of(i);
-                    if buffer.len() < list.len() {
-                        buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
-                    }
-                    let slots = &mut buffer[..list.len()];
-                    let mut kept = 0;
-                    for &j in list {
-                        let j = j as usize;
-                        let (rx, ry) = (x[j] - xi, y[j] - yi);
-                        let r = norm(rx, ry);
-                        // The bed's departure from what the two slopes predict (zero for any
-                        // quadratic bed; see `complete_force_bed`).
-                        let departure = if smooth_bed {
-                            let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
-                            bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
-                        } else {
-                            0.0
-                        };
-                        slots[kept] = (r, mass[j], mass[j].min(mi), departure);
-                        kept += (r < reach) as usize;
-                    }
-                    let pairs = &slots[..kept];
-                    // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
-                    // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
-                    let mut smoothing = *rho_out;
-                    let mut h;
-                    let (mut smoothing_sum, mut smoothing_alpha);
-                    let (mut sum, mut alpha, mut departure);
-                    let mut iterations = 0;
-                    loop {
-                        h = smoothing_length_of(p, constant[i], smoothing)
-                            .min(h_limit)
-                            .max(h_floor);
-                        let at = kernel.at(h);
-                        (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
-                        (sum, alpha, departure) = (0.0, 0.0, 0.0);
-                        // Beyond the support W and ∂W/∂r are zero: no test per pair.
-                        for &(r, m, m_min, delta) in pairs {
-                            let (w, dw) = at.w_and_dw(r);
-                            smoothing_sum += m_min * w;
-                            smoothing_alpha -= m_min * r * dw;
-                            sum += m * w;
-                            alpha -= m * r * dw;
-                            departure += m * w * delta;
+            .map(
+                |(i, (rho_out, h_out, pressure_out, force_bed_out, rate_factor_out))| {
+                    let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
+                    let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
+                    // The search radius covers the floor (`prepare_neighbours`).
+                    let h_floor = floor[i].min(h_limit);
+                    let reach = 2.0 * h_limit;
+                    let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
+                    let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
+                    PAIRS.with_borrow_mut(|buffer| {
+                        // Every candidate is written and the write position advances only for
+                        // those within reach (nearly all): no `push` and its capacity test.
+                        let list = lists.of(i);
+                        if buffer.len() < list.len() {
+                            buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
                         }
-                        iterations += 1;
-                        let residual = smoothing - smoothing_sum;
-                        if residual.abs() <= DENSITY_TOLERANCE * smoothing
-                            || h >= h_limit
-                            || h <= h_floor
-                            || iterations == DENSITY_MAX_ITERATIONS
-                        {
-                            break;
+                        let slots = &mut buffer[..list.len()];
+                        let mut kept = 0;
+                        for &j in list {
+                            let j = j as usize;
+                            let (rx, ry) = (x[j] - xi, y[j] - yi);
+                            let r = norm(rx, ry);
+                            // The bed's departure from what the two slopes predict (zero for any
+                            // quadratic bed; see `complete_force_bed`).
+                            let departure = if smooth_bed {
+                                let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
+                                bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
+                            } else {
+                                0.0
+                            };
+                            slots[kept] = (r, mass[j], mass[j].min(mi), departure);
+                            kept += (r < reach) as usize;
                         }
-                        let denominator = dim * residual + smoothing_alpha;
-                        let next = if denominator > 0.0 {
-                            smoothing * (1.0 - dim * residual / denominator)
+                        let pairs = &slots[..kept];
+                        // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
+                        // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
+                        let mut smoothing = *rho_out;
+                        let mut h;
+                        let (mut smoothing_sum, mut smoothing_alpha);
+                        let (mut sum, mut alpha, mut departure);
+                        let mut iterations = 0;
+                        loop {
+                            h = smoothing_length_of(p, constant[i], smoothing)
+                                .min(h_limit)
+                                .max(h_floor);
+                            let at = kernel.at(h);
+                            (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
+                            (sum, alpha, departure) = (0.0, 0.0, 0.0);
+                            // Beyond the support W and ∂W/∂r are zero: no test per pair.
+                            for &(r, m, m_min, delta) in pairs {
+                                let (w, dw) = at.w_and_dw(r);
+                                smoothing_sum += m_min * w;
+                                smoothing_alpha -= m_min * r * dw;
+                                sum += m * w;
+                                alpha -= m * r * dw;
+                                departure += m * w * delta;
+                            }
+                            iterations += 1;
+                            let residual = smoothing - smoothing_sum;
+                            if residual.abs() <= DENSITY_TOLERANCE * smoothing
+                                || h >= h_limit
+                                || h <= h_floor
+                                || iterations == DENSITY_MAX_ITERATIONS
+                            {
+                                break;
+                            }
+                            let denominator = dim * residual + smoothing_alpha;
+                            let next = if denominator > 0.0 {
+                                smoothing * (1.0 - dim * residual / denominator)
+                            } else {
+                                smoothing_sum
+                            };
+                            smoothing = next.clamp(0.5 * smoothing, 2.0 * smoothing);
+                        }
+                        // 1 / Ω̃ = 1 − ψ̃, ψ̃ = (∂ρ/∂h) / (∂ρ̃/∂h + D ρ̃ / h) = (α − D ρ) / α̃ (the
+                        // grad-h term of ρ with h set by ρ̃), clamped as Ω is; 1 where h is pinned
+                        // at a limit (it then does not follow the particle's neighbours).
+                        let pinned = h >= h_limit || h <= h_floor || smoothing_alpha <= 0.0;
+                        let inv_omega = if pinned {
+                            1.0
                         } else {
-                            smoothing_sum
+                            ((smoothing_alpha - alpha + dim * sum) / smoothing_alpha)
+                                .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
                         };
-                        smoothing = next.clamp(0.5 * smoothing, 2.0 * smoothing);
-                    }
-                    // 1 / Ω̃ = 1 − ψ̃, ψ̃ = (∂ρ/∂h) / (∂ρ̃/∂h + D ρ̃ / h) = (α − D ρ) / α̃ (the
-                    // grad-h term of ρ with h set by ρ̃), clamped as Ω is; 1 where h is pinned
-                    // at a limit (it then does not follow the particle's neighbours).
-                    let inv_omega = if h >= h_limit || h <= h_floor || smoothing_alpha <= 0.0 {
-                        1.0
-                    } else {
-                        ((smoothing_alpha - alpha + dim * sum) / smoothing_alpha)
-                            .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
-                    };
-                    *rho_out = sum;
-                    *h_out = h;
-                    *pressure_out = g / (2.0 * density_per_depth) * inv_omega;
-                    let shift = departure / sum;
-                    // A plane's departures are rounding: keep its bed exactly, so that a planar
-                    // bed's run does not depend on the order of this sum.
-                    *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
-                        bi + shift
-                    } else {
-                        bi
-                    };
-                    // Stopped at a narrow list's limit that the wide lists would have let it
-                    // pass: the step must be redone with those.
-                    h >= h_limit && h_limit < wide_limit
-                })
-            })
+                        // With h = (constant / ρ̃)^(1/D) following ρ̃, dρ̃/dt (1 − (Dρ̃ − α̃) / Dρ̃)
+                        // is the rate at fixed h: dρ̃/dt = (Dρ̃ / α̃) Σ min(m_i, m_j) u_ij · ∇W(h_i).
+                        // Without this factor, and with ρ's rate for ρ̃'s, the warm start missed
+                        // the tolerance wherever Ω̃ or the masses depart from a lattice's (thin
+                        // films, inflows): two sums a particle instead of one.
+                        *rate_factor_out = if pinned {
+                            1.0
+                        } else {
+                            (dim * smoothing_sum / smoothing_alpha)
+                                .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
+                        };
+                        *rho_out = sum;
+                        *h_out = h;
+                        *pressure_out = g / (2.0 * density_per_depth) * inv_omega;
+                        let shift = departure / sum;
+                        // A plane's departures are rounding: keep its bed exactly, so that a planar
+                        // bed's run does not depend on the order of this sum.
+                        *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
+                            bi + shift
+                        } else {
+                            bi
+                        };
+                        // Stopped at a narrow list's limit that the wide lists would have let it
+                        // pass: the step must be redone with those.
+                        h >= h_limit && h_limit < wide_limit
+                    })
+                },
+            )
             .reduce(|| false, |a, b| a || b);
         let (fluid, ghosts) = self.density.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
@@ -1623,8 +1669,13 @@ impl Simulation {
                 &[]
             },
             shear_c: self.params.shear_correction * GRAVITY / (2.0 * self.params.density_per_depth),
+            smoothing_rate_factor: &self.smoothing_rate_factor,
         };
-        let out = (&mut self.ax[..], &mut self.ay[..], &mut self.drho_dt[..]);
+        let out = (
+            &mut self.ax[..],
+            &mut self.ay[..],
+            &mut self.smoothing_rate[..],
+        );
         // One pair loop per stabilisation and kernel, so neither is re-read for every pair.
         let muscl = match self.params.stabilization {
             Stabilization::LaxFriedrichsMuscl => {
@@ -1760,16 +1811,20 @@ struct ForceInputs<'a> {
     shear: &'a [ShearTerms],
     /// c g / 2ρ*.
     shear_c: f64,
+    /// See `Simulation::smoothing_rate_factor`.
+    smoothing_rate_factor: &'a [f64],
 }
 
 impl ForceInputs<'_> {
-    /// a_x, a_y and dρ/dt of every fluid particle, with the MUSCL limiter or the artificial
+    /// a_x, a_y and dρ̃/dt of every fluid particle, with the MUSCL limiter or the artificial
     /// viscosity.
     fn run<const MUSCL: bool, const SHAPE: u8>(&self, out: (&mut [f64], &mut [f64], &mut [f64])) {
         out.into_par_iter()
             .enumerate()
-            .for_each(|(i, (ax, ay, drho))| {
-                (*ax, *ay, *drho) = self.at::<MUSCL, SHAPE>(i);
+            .for_each(|(i, (ax, ay, rate))| {
+                let fixed_h_rate;
+                (*ax, *ay, fixed_h_rate) = self.at::<MUSCL, SHAPE>(i);
+                *rate = fixed_h_rate * self.smoothing_rate_factor[i];
             });
     }
 
@@ -1923,7 +1978,7 @@ impl ForceInputs<'_> {
             let moment = nb.volume * (pi * fi + pj * fj);
             mx += moment * dx;
             my += moment * dy;
-            dr += mj * (du * dx + dv * dy) * fi;
+            dr += mj.min(mi) * (du * dx + dv * dy) * fi;
             if shear_on {
                 // Λ_i · ∂D_i/∂x_i + Λ_j · ∂D_j/∂x_i of this pair (see `compute_shear`):
                 // ∂D/∂x = [∇W (e − D) + W ∂e/∂x] / t, e = e^{2iθ}, ∂θ/∂x_i = (−dy, dx) / r²,

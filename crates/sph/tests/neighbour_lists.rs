@@ -46,10 +46,11 @@ fn assert_same_bits(json: &str, t_end: f64) -> u64 {
 
 #[test]
 fn narrow_lists_give_the_wide_lists_bits_2d_dam_break_on_a_dry_slope() {
-    // The README's example: two wet/dry fronts over a rough sloping bed, and walls.
-    let widened = assert_same_bits(&scenario("example.json"), 10.0);
-    // The redo must have been exercised, or the test shows nothing of it.
-    assert!(widened > 0, "no step outgrew the narrow lists");
+    // The README's example: two wet/dry fronts over a rough sloping bed, and walls. Since the
+    // warm start follows ρ̃ on a parabola its smoothing lengths stay within the narrow lists
+    // (before, 1 step of 323 was redone; a dam break onto a dry bed does not outgrow them
+    // either): the redo is exercised in 2D by the open boundaries below.
+    assert_same_bits(&scenario("example.json"), 10.0);
 }
 
 #[test]
@@ -74,6 +75,11 @@ fn narrow_lists_give_the_wide_lists_bits_with_open_boundaries() {
                 {{"type":"free","segment":[[40,5],[40,10]]}}],
             "numerics":{{"particle_spacing_m":0.4,"stabilization":"{stabilization}"}}}}"#
         );
-        assert_same_bits(&json, 20.0);
+        let widened = assert_same_bits(&json, 20.0);
+        // Here steps are redone (19 and 28 of 415 and 627): the redo is exercised.
+        assert!(
+            widened > 0,
+            "{stabilization}: no step outgrew the narrow lists"
+        );
     }
 }
