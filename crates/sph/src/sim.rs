@@ -1978,7 +1978,9 @@ impl ForceInputs<'_> {
             let moment = nb.volume * (pi * fi + pj * fj);
             mx += moment * dx;
             my += moment * dy;
-            dr += mj.min(mi) * (du * dx + dv * dy) * fi;
+            // (Not `f64::min`: see the signal speed above.)
+            let m_min = if mj < mi { mj } else { mi };
+            dr += m_min * (du * dx + dv * dy) * fi;
             if shear_on {
                 // Λ_i · ∂D_i/∂x_i + Λ_j · ∂D_j/∂x_i of this pair (see `compute_shear`):
                 // ∂D/∂x = [∇W (e − D) + W ∂e/∂x] / t, e = e^{2iθ}, ∂θ/∂x_i = (−dy, dx) / r²,
