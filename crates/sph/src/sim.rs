@@ -996,10 +996,11 @@ impl Simulation {
         // The box of the ghosts their sources' own radius does not keep.
         let inf = f64::INFINITY;
         let (mut doubtful, mut bounds) = (0usize, [inf, inf, -inf, -inf]);
+        let radius = &self.search_radius;
         for &(src, mirror) in blocks.iter().flatten() {
             let s = src as usize;
-            let (gx, gy) = mirror.point(self.x[s], self.y[s]);
-            if !own((x[s], y[s], self.search_radius[s]), (gx, gy)) {
+            let (gx, gy) = mirror.point(x[s], y[s]);
+            if !own((x[s], y[s], radius[s]), (gx, gy)) {
                 doubtful += 1;
                 bounds = [
                     bounds[0].min(gx),
@@ -1017,11 +1018,11 @@ impl Simulation {
             near.clear();
             near.par_extend((0..n as u32).into_par_iter().filter(|&i| {
                 let i = i as usize;
-                !walls.far_from_walls(x[i], y[i], self.search_radius[i])
+                !walls.far_from_walls(x[i], y[i], radius[i])
             }));
             for &i in near.iter() {
                 let i = i as usize;
-                cover.cover_disc(x[i], y[i], self.search_radius[i]);
+                cover.cover_disc(x[i], y[i], radius[i]);
             }
         }
         for block in &blocks {
