@@ -716,7 +716,10 @@ impl Simulation {
                 // current one: on real terrain the line alone left most particles' residual
                 // at 1e-6 to 1e-4, above the tolerance, and a second sum to pay (EA test 3
                 // case 1: 1.98 sums a particle, 1.61 with the parabola and the exact rate).
-                let curvature = if *previous > 0.0 && previous_dt > 0.0 {
+                // (Not across a step four times the last: the curvature's rounding, divided
+                // by the last step squared, would then grow with the ratio squared.)
+                let comparable_steps = previous_dt > 0.0 && previous_dt >= 0.25 * dt;
+                let curvature = if *previous > 0.0 && comparable_steps {
                     (*previous - current + rate * previous_dt) / (previous_dt * previous_dt)
                 } else {
                     0.0
