@@ -1226,7 +1226,9 @@ impl Simulation {
     }
 
     /// Density and smoothing length by Newton–Raphson, each particle with its own h (gather),
-    /// warm-started from the continuity prediction. Then the pressure term, and the ghosts' copies.
+    /// warm-started from the continuity prediction (`prepare_neighbours`: the parabola through
+    /// ρ̃'s last two values with the rate the force pass left). Then the pressure term, and the
+    /// ghosts' copies.
     ///
     /// The distances to the neighbours that the largest admissible support can reach are found
     /// once and kept in a per-thread buffer; the iterations then sum over it (same pairs, same
