@@ -1,21 +1,31 @@
 //! `floodsph bench suite`: a tiny case end to end (generated scenario, subprocess run, metric,
 //! table and plot written). No timing is asserted.
 
-use std::process::Command;
+use std::process::{Command, Output};
+
+/// Run `floodsph` and return its output, failing the test with its stderr if it failed.
+fn succeeded(command: &mut Command) -> Output {
+    let output = command.output().unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    output
+}
 
 #[test]
 fn quick_stoker_writes_a_table_with_a_finite_error_and_a_plot() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("docs");
     let work = dir.path().join("work");
-    let status = Command::new(env!("CARGO_BIN_EXE_floodsph"))
-        .args(["bench", "suite", "--quick", "--only", "stoker_1d", "--out"])
-        .arg(&out)
-        .arg("--work")
-        .arg(&work)
-        .status()
-        .unwrap();
-    assert!(status.success());
+    succeeded(
+        Command::new(env!("CARGO_BIN_EXE_floodsph"))
+            .args(["bench", "suite", "--quick", "--only", "stoker_1d", "--out"])
+            .arg(&out)
+            .arg("--work")
+            .arg(&work),
+    );
     let md = std::fs::read_to_string(out.join("speed-vs-error.md")).unwrap();
     // The per-run rows of the case: the error is the last column.
     let errors: Vec<f64> = md
@@ -48,16 +58,11 @@ fn a_part_of_the_suite_leaves_docs_alone() {
     std::fs::create_dir_all(&docs).unwrap();
     std::fs::write(docs.join("speed-vs-error.md"), "the whole suite\n").unwrap();
     let work = dir.path().join("work");
-    let output = Command::new(env!("CARGO_BIN_EXE_floodsph"))
-        .current_dir(dir.path())
-        .args(["bench", "suite", "--quick", "--only", "ritter_1d", "--work"])
-        .arg(&work)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
+    let output = succeeded(
+        Command::new(env!("CARGO_BIN_EXE_floodsph"))
+            .current_dir(dir.path())
+            .args(["bench", "suite", "--quick", "--only", "ritter_1d", "--work"])
+            .arg(&work),
     );
     assert_eq!(
         std::fs::read_to_string(docs.join("speed-vs-error.md")).unwrap(),
@@ -85,24 +90,16 @@ fn an_unknown_case_is_refused_with_the_names() {
 
 #[test]
 fn the_throughput_sweep_keeps_its_flags() {
-    let out = Command::new(env!("CARGO_BIN_EXE_floodsph"))
-        .args([
-            "bench",
-            "--particles",
-            "400",
-            "--threads",
-            "1",
-            "--steps",
-            "2",
-            "--repeats",
-            "1",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(Command::new(env!("CARGO_BIN_EXE_floodsph")).args([
+        "bench",
+        "--particles",
+        "400",
+        "--threads",
+        "1",
+        "--steps",
+        "2",
+        "--repeats",
+        "1",
+    ]));
     assert!(String::from_utf8_lossy(&out.stdout).contains("| 1 | 400 | 2 |"));
 }

@@ -449,6 +449,13 @@ fn stoker_2d_error(scenario: &Scenario, gauges: &[GaugeSeries]) -> f64 {
 }
 
 /// A scenario file of `scenarios/` as JSON, its grid file made absolute.
+/// Write a generated scenario as pretty JSON; its path back.
+fn write_scenario(path: &Path, scenario: &Value) -> anyhow::Result<PathBuf> {
+    std::fs::write(path, serde_json::to_string_pretty(scenario)? + "\n")
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(path.to_path_buf())
+}
+
 fn scenario_file(scenarios: &Path, name: &str) -> anyhow::Result<Value> {
     let path = scenarios.join(name);
     let text =
@@ -954,9 +961,7 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         for &dx in &spacings {
             let mut v = (case.scenario)(dx, &scenarios)
                 .with_context(|| format!("{} at {dx} m", case.name))?;
-            let path = work.join(format!("{}_{dx}.json", case.name));
-            std::fs::write(&path, serde_json::to_string_pretty(&v)? + "\n")
-                .with_context(|| format!("writing {}", path.display()))?;
+            let path = write_scenario(&work.join(format!("{}_{dx}.json", case.name)), &v)?;
             files.push(path.clone());
             if case.options.is_empty() {
                 current_files.push(path);
@@ -965,10 +970,8 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
             for &(key, value) in case.options {
                 v["numerics"][key] = json!(value);
             }
-            let path = work.join(format!("{}_{dx}_current.json", case.name));
-            std::fs::write(&path, serde_json::to_string_pretty(&v)? + "\n")
-                .with_context(|| format!("writing {}", path.display()))?;
-            current_files.push(path);
+            let name = format!("{}_{dx}_current.json", case.name);
+            current_files.push(write_scenario(&work.join(name), &v)?);
         }
         let current = sweep(case, &bin, "current", &spacings, &current_files, &settings);
         let baseline = match (&args.baseline_bin, case.closed) {
