@@ -1037,14 +1037,9 @@ impl Simulation {
                     continue;
                 }
                 // A wall's ghost stands on its source's bed, so the mirrored surface is level
-                // with the real one; an open edge's copy continues the bed's slope, so the
-                // surface continues as it runs.
-                let bed_z = if mirror.m == [1.0, 0.0, 0.0, 1.0] {
-                    let b = &self.bed_under[s];
-                    b.z + b.dz_dx * (gx - self.x[s]) + b.dz_dy * (gy - self.y[s])
-                } else {
-                    self.bed_z[s]
-                };
+                // with the real one (the water beyond an open edge is its buffer or outfall,
+                // not a ghost).
+                let bed_z = self.bed_z[s];
                 let (gu, gv) = mirror.vector(self.ux[s], self.uy[s]);
                 self.push_extra(
                     PointState {
