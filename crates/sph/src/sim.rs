@@ -2017,14 +2017,12 @@ impl ForceInputs<'_> {
         // ground the rise is zero and the pairs need not be looked at again; inside the water
         // M is the lattice's small error, not a missing part, and nothing is added.
         let m_norm = (mx * mx + my * my).sqrt();
-        let rise = if m_norm > 0.0 {
+        let rise = || {
             let c = self.kernel.half_cut_centroid() * hi / m_norm;
             // Both elevations pointwise: the smoothed bed's shift is the same for the two.
             (self.surface.z(xi - c * mx, yi - c * my) - b.z).min(rho_i / dpd)
-        } else {
-            0.0
         };
-        let at_edge = rise != 0.0 && {
+        let edge_particle = || {
             let (ox, oy) = (-mx / m_norm, -my / m_norm);
             // Over the pairs that interact (the lists hold a margin more, wider or narrower);
             // x_j − x_i = −(dx, dy).
@@ -2035,6 +2033,18 @@ impl ForceInputs<'_> {
                 .map(|(k, _)| -(pair_dx[k] * ox + pair_dy[k] * oy))
                 .fold(f64::NEG_INFINITY, f64::max);
             farthest < hi
+        };
+        // The same rise and test in the order that costs less: a plane's elevation is a
+        // product and is level nearly everywhere (no pairs to look at again), a grid's is a
+        // bicubic that only edge particles need (on EA test 2, 6 % of a run's time).
+        let (at_edge, rise) = if m_norm > 0.0 && self.surface.is_plane() {
+            let rise = rise();
+            (rise != 0.0 && edge_particle(), rise)
+        } else if m_norm > 0.0 && edge_particle() {
+            let rise = rise();
+            (rise != 0.0, rise)
+        } else {
+            (false, 0.0)
         };
         if at_edge {
             bx -= dpd * rise * mx;
