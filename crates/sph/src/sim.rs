@@ -2035,8 +2035,9 @@ impl ForceInputs<'_> {
             farthest < hi
         };
         // The same rise and test in the order that costs less: a plane's elevation is a
-        // product and is level nearly everywhere (no pairs to look at again), a grid's is a
-        // bicubic that only edge particles need (on EA test 2, 6 % of a run's time).
+        // product, and on a level plane the rise is zero (the pairs need not be looked at
+        // again); a grid's is a bicubic that only edge particles need (on EA test 2, 6 % of
+        // a run's time).
         let (at_edge, rise) = if m_norm > 0.0 && self.surface.is_plane() {
             let rise = rise();
             (rise != 0.0 && edge_particle(), rise)
