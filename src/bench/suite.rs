@@ -448,7 +448,6 @@ fn stoker_2d_error(scenario: &Scenario, gauges: &[GaugeSeries]) -> f64 {
     }) / h_l
 }
 
-/// A scenario file of `scenarios/` as JSON, its grid file made absolute.
 /// Write a generated scenario as pretty JSON; its path back.
 fn write_scenario(path: &Path, scenario: &Value) -> anyhow::Result<PathBuf> {
     std::fs::write(path, serde_json::to_string_pretty(scenario)? + "\n")
@@ -456,6 +455,7 @@ fn write_scenario(path: &Path, scenario: &Value) -> anyhow::Result<PathBuf> {
     Ok(path.to_path_buf())
 }
 
+/// A scenario file of `scenarios/` as JSON, its grid file made absolute.
 fn scenario_file(scenarios: &Path, name: &str) -> anyhow::Result<Value> {
     let path = scenarios.join(name);
     let text =

@@ -696,6 +696,9 @@ impl Simulation {
         self.search_radius.truncate(n);
         self.search_radius.resize(n, 0.0);
         let previous_dt = std::mem::replace(&mut self.previous_dt, dt);
+        // (The curvature is not taken across a step four times the last: its rounding, divided
+        // by the last step squared, would then grow with the ratio squared.)
+        let comparable_steps = previous_dt > 0.0 && previous_dt >= 0.25 * dt;
         let (smoothing_rate, constant, current_h, floor) = (
             &self.smoothing_rate,
             &self.smoothing_constant,
@@ -716,9 +719,6 @@ impl Simulation {
                 // current one: on real terrain the line alone left most particles' residual
                 // at 1e-6 to 1e-4, above the tolerance, and a second sum to pay (EA test 3
                 // case 1: 1.98 sums a particle, 1.61 with the parabola and the exact rate).
-                // (Not across a step four times the last: the curvature's rounding, divided
-                // by the last step squared, would then grow with the ratio squared.)
-                let comparable_steps = previous_dt > 0.0 && previous_dt >= 0.25 * dt;
                 let curvature = if *previous > 0.0 && comparable_steps {
                     (*previous - current + rate * previous_dt) / (previous_dt * previous_dt)
                 } else {
