@@ -1233,7 +1233,6 @@ impl Simulation {
         let n = self.n;
         let p = &self.params;
         let kernel = self.kernel;
-        let dim = p.dim as f64;
         let total = self.x.len();
         let (x, y, mass, lists, radius, wide_radius) = (
             &self.x[..total],
@@ -1244,8 +1243,6 @@ impl Simulation {
             &self.search_radius,
         );
         let (constant, floor) = (&self.smoothing_constant, &self.smoothing_floor);
-        let g = GRAVITY;
-        let density_per_depth = p.density_per_depth;
         let smooth_bed = !self.bed.is_plane();
         if smooth_bed {
             // Every point's bed slope, for the departures, at most `SLOPE_CAP`: a ghost's is
@@ -1263,9 +1260,22 @@ impl Simulation {
                 [sx, sy]
             }));
         }
-        let (bed_z, slope) = (&self.bed_z[..total], &self.bed_slope[..]);
         self.force_bed.resize(total, 0.0);
         self.smoothing_rate_factor.resize(n, 1.0);
+        let inputs = DensityInputs {
+            params: p,
+            kernel,
+            x,
+            y,
+            mass,
+            lists,
+            radius,
+            wide_radius,
+            constant,
+            floor,
+            bed_z: &self.bed_z[..total],
+            slope: if smooth_bed { &self.bed_slope[..] } else { &[] },
+        };
         let narrow_limit_reached = (
             &mut self.density[..n],
             &mut self.smoothing_length[..n],
@@ -1275,118 +1285,17 @@ impl Simulation {
         )
             .into_par_iter()
             .enumerate()
-            .map(
-                |(i, (rho_out, h_out, pressure_out, force_bed_out, rate_factor_out))| {
-                    let h_limit = (0.5 * radius[i]).min(p.max_smoothing_length);
-                    let wide_limit = (0.5 * wide_radius[i]).min(p.max_smoothing_length);
-                    // The search radius covers the floor (`prepare_neighbours`).
-                    let h_floor = floor[i].min(h_limit);
-                    let reach = 2.0 * h_limit;
-                    let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
-                    let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
-                    PAIRS.with_borrow_mut(|buffer| {
-                        // Every candidate is written and the write position advances only for
-                        // those within reach (nearly all): no `push` and its capacity test.
-                        let list = lists.of(i);
-                        if buffer.len() < list.len() {
-                            buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
-                        }
-                        let slots = &mut buffer[..list.len()];
-                        let mut kept = 0;
-                        for &j in list {
-                            let j = j as usize;
-                            let (rx, ry) = (x[j] - xi, y[j] - yi);
-                            let r = norm(rx, ry);
-                            // The bed's departure from what the two slopes predict (zero for any
-                            // quadratic bed; see `complete_force_bed`).
-                            let departure = if smooth_bed {
-                                let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
-                                bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
-                            } else {
-                                0.0
-                            };
-                            slots[kept] = (r, mass[j], mass[j].min(mi), departure);
-                            kept += (r < reach) as usize;
-                        }
-                        let pairs = &slots[..kept];
-                        // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
-                        // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
-                        let mut smoothing = *rho_out;
-                        let mut h;
-                        let (mut smoothing_sum, mut smoothing_alpha);
-                        let (mut sum, mut alpha, mut departure);
-                        let mut iterations = 0;
-                        loop {
-                            h = smoothing_length_of(p, constant[i], smoothing)
-                                .min(h_limit)
-                                .max(h_floor);
-                            let at = kernel.at(h);
-                            (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
-                            (sum, alpha, departure) = (0.0, 0.0, 0.0);
-                            // Beyond the support W and ∂W/∂r are zero: no test per pair.
-                            for &(r, m, m_min, delta) in pairs {
-                                let (w, dw) = at.w_and_dw(r);
-                                smoothing_sum += m_min * w;
-                                smoothing_alpha -= m_min * r * dw;
-                                sum += m * w;
-                                alpha -= m * r * dw;
-                                departure += m * w * delta;
-                            }
-                            iterations += 1;
-                            let residual = smoothing - smoothing_sum;
-                            if residual.abs() <= DENSITY_TOLERANCE * smoothing
-                                || h >= h_limit
-                                || h <= h_floor
-                                || iterations == DENSITY_MAX_ITERATIONS
-                            {
-                                break;
-                            }
-                            let denominator = dim * residual + smoothing_alpha;
-                            let next = if denominator > 0.0 {
-                                smoothing * (1.0 - dim * residual / denominator)
-                            } else {
-                                smoothing_sum
-                            };
-                            smoothing = next.clamp(0.5 * smoothing, 2.0 * smoothing);
-                        }
-                        // 1 / Ω̃ = 1 − ψ̃, ψ̃ = (∂ρ/∂h) / (∂ρ̃/∂h + D ρ̃ / h) = (α − D ρ) / α̃ (the
-                        // grad-h term of ρ with h set by ρ̃), clamped as Ω is; 1 where h is pinned
-                        // at a limit (it then does not follow the particle's neighbours).
-                        let pinned = h >= h_limit || h <= h_floor || smoothing_alpha <= 0.0;
-                        let inv_omega = if pinned {
-                            1.0
-                        } else {
-                            ((smoothing_alpha - alpha + dim * sum) / smoothing_alpha)
-                                .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
-                        };
-                        // With h = (constant / ρ̃)^(1/D) following ρ̃, dρ̃/dt (1 − (Dρ̃ − α̃) / Dρ̃)
-                        // is the rate at fixed h: dρ̃/dt = (Dρ̃ / α̃) Σ min(m_i, m_j) u_ij · ∇W(h_i).
-                        // Without this factor, and with ρ's rate for ρ̃'s, the warm start missed
-                        // the tolerance wherever Ω̃ or the masses depart from a lattice's (thin
-                        // films, inflows): two sums a particle instead of one.
-                        *rate_factor_out = if pinned {
-                            1.0
-                        } else {
-                            (dim * smoothing_sum / smoothing_alpha)
-                                .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
-                        };
-                        *rho_out = sum;
-                        *h_out = h;
-                        *pressure_out = g / (2.0 * density_per_depth) * inv_omega;
-                        let shift = departure / sum;
-                        // A plane's departures are rounding: keep its bed exactly, so that a planar
-                        // bed's run does not depend on the order of this sum.
-                        *force_bed_out = if shift.abs() > PLANE_ROUNDING_M {
-                            bi + shift
-                        } else {
-                            bi
-                        };
-                        // Stopped at a narrow list's limit that the wide lists would have let it
-                        // pass: the step must be redone with those.
-                        h >= h_limit && h_limit < wide_limit
-                    })
-                },
-            )
+            .map(|(i, (rho, h, pressure, force_bed, rate_factor))| {
+                let out = PAIRS.with_borrow_mut(|pairs| inputs.at(i, *rho, pairs));
+                (*rho, *h, *pressure, *force_bed, *rate_factor) = (
+                    out.density,
+                    out.smoothing_length,
+                    out.pressure,
+                    out.force_bed,
+                    out.rate_factor,
+                );
+                out.narrow_limit_reached
+            })
             .reduce(|| false, |a, b| a || b);
         let (fluid, ghosts) = self.density.split_at_mut(n);
         copy_to_ghosts(fluid, ghosts, &self.ghost_source);
@@ -1796,6 +1705,155 @@ fn between(a: f64, lo: f64, hi: f64) -> f64 {
         hi
     } else {
         a
+    }
+}
+
+/// What the density pass reads (see [`Simulation::compute_density`]); `slope` is empty on a
+/// plane, where the bed's departures are not summed.
+struct DensityInputs<'a> {
+    params: &'a Params,
+    kernel: Kernel,
+    x: &'a [f64],
+    y: &'a [f64],
+    mass: &'a [f64],
+    lists: &'a NeighbourLists,
+    /// The list radius and the wide search radius of each fluid particle.
+    radius: &'a [f64],
+    wide_radius: &'a [f64],
+    /// See `Simulation::smoothing_constant` and `Simulation::smoothing_floor`.
+    constant: &'a [f64],
+    floor: &'a [f64],
+    bed_z: &'a [f64],
+    slope: &'a [[f64; 2]],
+}
+
+/// One fluid particle's results of the density pass.
+struct DensityOut {
+    density: f64,
+    smoothing_length: f64,
+    pressure: f64,
+    force_bed: f64,
+    rate_factor: f64,
+    /// Stopped at a narrow list's limit that the wide lists would have let it pass: the step
+    /// must be redone with those.
+    narrow_limit_reached: bool,
+}
+
+impl DensityInputs<'_> {
+    /// Particle i's density, smoothing length, pressure term, force bed and rate factor, from
+    /// the warm start `warm` of ρ̃, with a per-thread buffer of its pairs.
+    #[inline(always)]
+    fn at(&self, i: usize, warm: f64, buffer: &mut Vec<(f64, f64, f64, f64)>) -> DensityOut {
+        let p = self.params;
+        let dim = p.dim as f64;
+        let (x, y, mass, bed_z, slope) = (self.x, self.y, self.mass, self.bed_z, self.slope);
+        let smooth_bed = !slope.is_empty();
+        let h_limit = (0.5 * self.radius[i]).min(p.max_smoothing_length);
+        let wide_limit = (0.5 * self.wide_radius[i]).min(p.max_smoothing_length);
+        // The search radius covers the floor (`prepare_neighbours`).
+        let h_floor = self.floor[i].min(h_limit);
+        let reach = 2.0 * h_limit;
+        let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
+        let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
+        // Every candidate is written and the write position advances only for those within
+        // reach (nearly all): no `push` and its capacity test.
+        let list = self.lists.of(i);
+        if buffer.len() < list.len() {
+            buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
+        }
+        let slots = &mut buffer[..list.len()];
+        let mut kept = 0;
+        for &j in list {
+            let j = j as usize;
+            let (rx, ry) = (x[j] - xi, y[j] - yi);
+            let r = norm(rx, ry);
+            // The bed's departure from what the two slopes predict (zero for any quadratic
+            // bed; see `complete_force_bed`).
+            let departure = if smooth_bed {
+                let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
+                bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
+            } else {
+                0.0
+            };
+            slots[kept] = (r, mass[j], mass[j].min(mi), departure);
+            kept += (r < reach) as usize;
+        }
+        let pairs = &slots[..kept];
+        // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
+        // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
+        let mut smoothing = warm;
+        let mut h;
+        let (mut smoothing_sum, mut smoothing_alpha);
+        let (mut sum, mut alpha, mut departure);
+        let mut iterations = 0;
+        loop {
+            h = smoothing_length_of(p, self.constant[i], smoothing)
+                .min(h_limit)
+                .max(h_floor);
+            let at = self.kernel.at(h);
+            (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
+            (sum, alpha, departure) = (0.0, 0.0, 0.0);
+            // Beyond the support W and ∂W/∂r are zero: no test per pair.
+            for &(r, m, m_min, delta) in pairs {
+                let (w, dw) = at.w_and_dw(r);
+                smoothing_sum += m_min * w;
+                smoothing_alpha -= m_min * r * dw;
+                sum += m * w;
+                alpha -= m * r * dw;
+                departure += m * w * delta;
+            }
+            iterations += 1;
+            let residual = smoothing - smoothing_sum;
+            if residual.abs() <= DENSITY_TOLERANCE * smoothing
+                || h >= h_limit
+                || h <= h_floor
+                || iterations == DENSITY_MAX_ITERATIONS
+            {
+                break;
+            }
+            let denominator = dim * residual + smoothing_alpha;
+            let next = if denominator > 0.0 {
+                smoothing * (1.0 - dim * residual / denominator)
+            } else {
+                smoothing_sum
+            };
+            smoothing = next.clamp(0.5 * smoothing, 2.0 * smoothing);
+        }
+        // 1 / Ω̃ = 1 − ψ̃, ψ̃ = (∂ρ/∂h) / (∂ρ̃/∂h + D ρ̃ / h) = (α − D ρ) / α̃ (the grad-h term
+        // of ρ with h set by ρ̃), clamped as Ω is; 1 where h is pinned at a limit (it then does
+        // not follow the particle's neighbours).
+        let pinned = h >= h_limit || h <= h_floor || smoothing_alpha <= 0.0;
+        let inv_omega = if pinned {
+            1.0
+        } else {
+            ((smoothing_alpha - alpha + dim * sum) / smoothing_alpha)
+                .clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
+        };
+        // With h = (constant / ρ̃)^(1/D) following ρ̃, dρ̃/dt (1 − (Dρ̃ − α̃) / Dρ̃) is the rate
+        // at fixed h: dρ̃/dt = (Dρ̃ / α̃) Σ min(m_i, m_j) u_ij · ∇W(h_i). Without this factor,
+        // and with ρ's rate for ρ̃'s, the warm start missed the tolerance wherever Ω̃ or the
+        // masses depart from a lattice's (thin films, inflows): two sums a particle instead
+        // of one.
+        let rate_factor = if pinned {
+            1.0
+        } else {
+            (dim * smoothing_sum / smoothing_alpha).clamp(1.0 / OMEGA_RANGE.1, 1.0 / OMEGA_RANGE.0)
+        };
+        let shift = departure / sum;
+        DensityOut {
+            density: sum,
+            smoothing_length: h,
+            pressure: GRAVITY / (2.0 * p.density_per_depth) * inv_omega,
+            // A plane's departures are rounding: keep its bed exactly, so that a planar bed's
+            // run does not depend on the order of this sum.
+            force_bed: if shift.abs() > PLANE_ROUNDING_M {
+                bi + shift
+            } else {
+                bi
+            },
+            rate_factor,
+            narrow_limit_reached: h >= h_limit && h_limit < wide_limit,
+        }
     }
 }
 
