@@ -1775,7 +1775,9 @@ impl DensityInputs<'_> {
             } else {
                 0.0
             };
-            slots[kept] = (r, mass[j], mass[j].min(mi), departure);
+            // (Not `f64::min`: see `between`.)
+            let m_min = if mass[j] < mi { mass[j] } else { mi };
+            slots[kept] = (r, mass[j], m_min, departure);
             kept += (r < reach) as usize;
         }
         let pairs = &slots[..kept];
