@@ -1231,18 +1231,7 @@ impl Simulation {
     #[inline(never)]
     fn compute_density(&mut self) -> bool {
         let n = self.n;
-        let p = &self.params;
-        let kernel = self.kernel;
         let total = self.x.len();
-        let (x, y, mass, lists, radius, wide_radius) = (
-            &self.x[..total],
-            &self.y[..total],
-            &self.mass[..total],
-            &self.lists,
-            &self.list_radius,
-            &self.search_radius,
-        );
-        let (constant, floor) = (&self.smoothing_constant, &self.smoothing_floor);
         let smooth_bed = !self.bed.is_plane();
         if smooth_bed {
             // Every point's bed slope, for the departures, at most `SLOPE_CAP`: a ghost's is
@@ -1263,16 +1252,16 @@ impl Simulation {
         self.force_bed.resize(total, 0.0);
         self.smoothing_rate_factor.resize(n, 1.0);
         let inputs = DensityInputs {
-            params: p,
-            kernel,
-            x,
-            y,
-            mass,
-            lists,
-            radius,
-            wide_radius,
-            constant,
-            floor,
+            params: &self.params,
+            kernel: self.kernel,
+            x: &self.x[..total],
+            y: &self.y[..total],
+            mass: &self.mass[..total],
+            lists: &self.lists,
+            radius: &self.list_radius,
+            wide_radius: &self.search_radius,
+            constant: &self.smoothing_constant,
+            floor: &self.smoothing_floor,
             bed_z: &self.bed_z[..total],
             slope: if smooth_bed { &self.bed_slope[..] } else { &[] },
         };
