@@ -2087,16 +2087,15 @@ impl ForceInputs<'_> {
         // product, and on a level plane the rise is zero (the pairs need not be looked at
         // again); a grid's is a bicubic that only edge particles need (on EA test 2, 6 % of
         // a run's time).
-        let (at_edge, rise) = if m_norm > 0.0 && self.surface.is_plane() {
-            let rise = rise();
-            (rise != 0.0 && edge_particle(), rise)
+        // The rise to complete with, where the particle is at an edge and the rise is not zero.
+        let edge_rise = if m_norm > 0.0 && self.surface.is_plane() {
+            Some(rise()).filter(|&rise| rise != 0.0 && edge_particle())
         } else if m_norm > 0.0 && edge_particle() {
-            let rise = rise();
-            (rise != 0.0, rise)
+            Some(rise()).filter(|&rise| rise != 0.0)
         } else {
-            (false, 0.0)
+            None
         };
-        if at_edge {
+        if let Some(rise) = edge_rise {
             bx -= dpd * rise * mx;
             by -= dpd * rise * my;
         }
