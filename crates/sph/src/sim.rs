@@ -49,6 +49,13 @@ const DENSITY_MAX_ITERATIONS: usize = 30;
 const OMEGA_RANGE: (f64, f64) = (0.5, 2.0);
 /// Artificial-viscosity coefficient α_v.
 const ARTIFICIAL_VISCOSITY: f64 = 2.0;
+/// The rate, in units of c / h (c the signal speed), at which a still edge particle's
+/// velocity relaxes towards its neighbours' kernel mean (see `ForceInputs::edge_relaxation`).
+/// Below 2 a lake at rest on a 5 % bank was still unstable (at 1, 2e-2 m/s within 300 s);
+/// at 2, 3 and 4 Thacker's 2D centre velocity error was 5.19, 4.57 and 4.05 % (bound 5).
+const EDGE_RELAXATION: f64 = 4.0;
+/// The edge relaxation is left out where the bed is steeper than this (|∇b|² above it).
+const EDGE_RELAXATION_MAX_SLOPE2: f64 = 1.0;
 /// A particle's smoothing length may not fall below this fraction of the smallest h among the
 /// much heavier neighbours whose support covers it (see `update_smoothing_floor`).
 const SMOOTHING_FLOOR_FRACTION: f64 = 0.5;
@@ -571,7 +578,7 @@ impl Simulation {
             self.compute_shear();
         }
         let gradients = Instant::now();
-        self.compute_forces();
+        self.compute_forces(dt);
         self.update_smoothing_floor();
         let wall = &mut self.pass_wall;
         wall.neighbours_s += (listed - started).as_secs_f64();
@@ -1551,7 +1558,7 @@ impl Simulation {
     /// is no longer pushed up its bank.
     /// ∇b in the bracket is G/g for the same reason; K is the bed interpolant's Hessian.
     #[inline(never)]
-    fn compute_forces(&mut self) {
+    fn compute_forces(&mut self, dt: f64) {
         let total = self.x.len();
         // Every point array cut to one length: one bounds check per neighbour serves them all.
         let inputs = ForceInputs {
@@ -1569,6 +1576,7 @@ impl Simulation {
             },
             shear_c: self.params.shear_correction * GRAVITY / (2.0 * self.params.density_per_depth),
             smoothing_rate_factor: &self.smoothing_rate_factor,
+            dt,
         };
         let out = (
             &mut self.ax[..],
@@ -1668,7 +1676,7 @@ impl Simulation {
             Pass::Neighbours => self.prepare_neighbours(0.0),
             Pass::Density => self.compute_density_widening(),
             Pass::VelocityGradients => self.compute_velocity_gradients(),
-            Pass::Forces => self.compute_forces(),
+            Pass::Forces => self.compute_forces(self.previous_dt),
         }
     }
 }
@@ -1863,6 +1871,8 @@ struct ForceInputs<'a> {
     shear_c: f64,
     /// See `Simulation::smoothing_rate_factor`.
     smoothing_rate_factor: &'a [f64],
+    /// The step the accelerations are for (the edge relaxation is taken over it).
+    dt: f64,
 }
 
 impl ForceInputs<'_> {
@@ -2103,9 +2113,68 @@ impl ForceInputs<'_> {
         let curvature = u * u * b.d2z_dx2 + 2.0 * u * v * b.d2z_dxdy + v * v * b.d2z_dy2;
         let (sx, sy) = (bx / g, by / g);
         let slope2 = sx * sx + sy * sy;
-        let (nx, ny) = (tx + bx, ty + by);
+        // Taken before the bed-following projection, as a force along the ground.
+        let (rx, ry) = match edge_rise {
+            Some(_) if slope2 <= EDGE_RELAXATION_MAX_SLOPE2 => {
+                self.edge_relaxation::<SHAPE>(i, list, distance)
+            }
+            _ => (0.0, 0.0),
+        };
+        let (nx, ny) = (tx + bx - rx, ty + by - ry);
         let correction = (curvature - (nx * sx + ny * sy)) / (1.0 + slope2);
         (-nx - correction * sx, -ny - correction * sy, dr)
+    }
+
+    /// The acceleration that relaxes a completed edge particle's velocity towards the kernel
+    /// mean of its neighbours' (Σ V_j W_ij u_j / Σ V_j W_ij at h_i), (0, 0) where nothing is to
+    /// be done.
+    ///
+    /// The completion is a force that no neighbour feels back. On a bank at rest it fed a mode
+    /// along the shore (the shoreline row moving along it, the row behind across it) that grew
+    /// from round-off at 0.13–0.22 /s until the shoreline rows slid down the bank; without the
+    /// completion the lake stayed at rest but the Thacker tests failed (BENCHMARKS.md, session
+    /// 33). The relaxation damps the mode and leaves a uniform flow as it is. Its rate is
+    /// γ = α c_i / h_i (1 − Fr_i), Fr_i = |u_i| / √(g d_i): still water only, so a front running
+    /// onto dry ground keeps its speed (down a 10 % slope the relaxation without the Froude
+    /// factor slowed the leading particle by 12 %). Over the step it is the exact exponential,
+    /// (1 − e^{−γΔt}) / Δt, which cannot overshoot whatever γΔt (the plain rate drove EA test
+    /// 3's edge particles to 1e22 m/s). Left out on banks steeper than 1:1, where the
+    /// bed-following motion weighs a force along the ground by 1 + |∇b|² (a particle on a 1:500
+    /// ramp climbed its step at 0.7 m/s).
+    #[inline(never)]
+    fn edge_relaxation<const SHAPE: u8>(
+        &self,
+        i: usize,
+        list: &[u32],
+        distance: &[f64],
+    ) -> (f64, f64) {
+        let me = &self.points[i];
+        let still_speed = (GRAVITY * me.density / self.dpd).sqrt();
+        let speed = (me.ux * me.ux + me.uy * me.uy).sqrt();
+        let stillness = 1.0 - speed / still_speed;
+        // (NaN where the particle holds no water: nothing to relax.)
+        if stillness.is_nan() || stillness <= 0.0 || self.dt <= 0.0 {
+            return (0.0, 0.0);
+        }
+        let gamma = EDGE_RELAXATION * me.signal_speed / me.h * stillness;
+        let inv_h = 1.0 / me.h;
+        let (mut weight, mut u, mut v) = (0.0, 0.0, 0.0);
+        for (&j, &r) in list.iter().zip(distance) {
+            let q = r * inv_h;
+            if q >= 2.0 {
+                continue;
+            }
+            let nb = &self.points[j as usize];
+            let w = nb.volume * unit_w_of::<SHAPE>(q);
+            weight += w;
+            u += w * nb.ux;
+            v += w * nb.uy;
+        }
+        if weight <= 0.0 {
+            return (0.0, 0.0);
+        }
+        let rate = -(-gamma * self.dt).exp_m1() / self.dt;
+        (rate * (u / weight - me.ux), rate * (v / weight - me.uy))
     }
 }
 
@@ -2455,7 +2524,8 @@ mod ghost_tests {
             .unwrap();
         let mut sim = Simulation::from_scenario(&prepared, &pool).unwrap();
         let (mut dropped, mut kept) = (0usize, 0usize);
-        for t in [300.0, 350.0, 400.0] {
+        // Inside the spell of thin film with wide supports (about 125-575 s).
+        for t in [200.0, 250.0, 300.0] {
             sim.advance_to(t, &pool).unwrap();
             // The last step's points are still in place after it: fluid, then the ghosts.
             let n = sim.n;

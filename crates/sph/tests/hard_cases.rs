@@ -614,18 +614,13 @@ fn lake_at_rest_against_a_dry_step_bank() {
 
 /// The seiche basin below at rest: a closed 100 x 20 m basin, bed z = 0.05 y, a lake at 0.8 m
 /// with its shoreline all along y = 16, frictionless, 1 m spacing, settled for 60 s first, then
-/// 300 s. Bound as the other lakes: max |v| ≤ 1e-3 m/s. Settled, the lake is still to 1.8e-6
-/// m/s at 50 s, but a mode along the shore (period 3 spacings: the shoreline row moves along
-/// it, the row behind across it) grows from round-off at 0.13-0.22 /s and the shoreline rows
-/// slide down the bank from about 120 s. Without the edge completion of the bed term the lake
-/// stays at rest (1.7e-6 m/s over 300 s, its shoreline row 0.1 m up the bank) but the Thacker
-/// tests fail: the completion, a force that no neighbour feels back, feeds the mode.
+/// 300 s. Bound as the other lakes: max |v| ≤ 1e-3 m/s. Settled, the lake was still to 1.8e-6
+/// m/s at 50 s, but a mode along the shore (period 3 spacings: the shoreline row moving along
+/// it, the row behind across it) grew from round-off at 0.13-0.22 /s and the shoreline rows slid
+/// down the bank from about 120 s, to 0.32 m/s. The edge completion of the bed term, a force no
+/// neighbour feels back, fed it; the still edge particles' relaxation towards their neighbours'
+/// velocity (crates/sph sim.rs, `ForceInputs::edge_relaxation`) damps it.
 #[test]
-#[ignore = "reached (session 33): max |v| 0.32 m/s (settled 60 s: 1.8e-6 at 50 s, 1e-4 at 100 s, 4e-3 at 120 s), \
-            the shoreline rows sliding down the bank; bound 1e-3 m/s. Tried, all unstable: smoothing ratio 1.3 \
-            and 1.5, Wendland C2, the artificial viscosity, the Thomas-Couchman gradient, the completion projected \
-            on the bed slope, blended in smoothly over 0.2-0.4 h or with an edge test at 0.5 or 0.8 h, first-order \
-            stabilisation at completed edges (BENCHMARKS.md, sessions 32-33)"]
 fn lake_at_rest_on_a_bank_with_a_shoreline() {
     let json = r#"{ "version": 1, "dimensions": 2, "duration_s": 300,
         "terrain": { "plane": { "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": 0.05 } },
