@@ -723,8 +723,11 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 /// place of the wall at x = 0 the swing is the same (BENCHMARKS.md, session 20): what made
 /// session 19's bank basin swing once its stage held is this, not the edge.
 #[test]
-#[ignore = "reached (session 25): the swing goes from 0.9-10.4 cm over 0-300 s to 1.6-4.0 cm over 600-900 s, \
-            growing at three gauges of five (0.9 -> 1.6 cm at the first); session 21 (h from the smoothing density): \
+#[ignore = "reached (session 33, with the still edge particles' relaxation): the swing goes from 0.9-1.3 cm over \
+            0-300 s to 0.7-6.5 cm over 600-900 s, growing at two gauges of five (0.9 -> 6.5 cm at (5, 10)); before it \
+            1.0-1.9 cm to 1.3-3.4 cm, growing at all five, though the lake at rest on the same bank is now still \
+            (lake_at_rest_on_a_bank_with_a_shoreline). Session 25: 0.9-10.4 cm over 0-300 s to 1.6-4.0 cm over \
+            600-900 s, growing at three gauges of five (0.9 -> 1.6 cm at the first); session 21 (h from the smoothing density): \
             0.9-7.4 cm to 2.3-7.0 cm, growing at four gauges of five (1.0 -> 7.0 cm at the first); with h from the \
             mass density (session 20) 1.0-1.9 cm to 0.6-13.3 cm, a shoreline particle at 0.6 m/s. The growth is chaotic \
             (other hump heights: BENCHMARKS.md, session 21); the 1.2 m lake meets it (1.2-1.3 cm to 0.8-1.1 cm). \
