@@ -2150,14 +2150,14 @@ impl ForceInputs<'_> {
     ) -> (f64, f64) {
         let me = &self.points[i];
         let still_speed = (GRAVITY * me.density / self.dpd).sqrt();
-        let speed = (me.ux * me.ux + me.uy * me.uy).sqrt();
+        let speed = norm(me.ux, me.uy);
         let stillness = 1.0 - speed / still_speed;
         // (NaN where the particle holds no water: nothing to relax.)
         if stillness.is_nan() || stillness <= 0.0 || self.dt <= 0.0 {
             return (0.0, 0.0);
         }
         let gamma = EDGE_RELAXATION * me.signal_speed / me.h * stillness;
-        let inv_h = 1.0 / me.h;
+        let inv_h = me.inv_h;
         let (mut weight, mut u, mut v) = (0.0, 0.0, 0.0);
         for (&j, &r) in list.iter().zip(distance) {
             let q = r * inv_h;

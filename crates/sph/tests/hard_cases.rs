@@ -612,6 +612,19 @@ fn lake_at_rest_against_a_dry_step_bank() {
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
+/// The seiche's basin: closed, 100 x 20 m, its bed rising across it (z = 0.05 y), a lake at
+/// 0.8 m (a shoreline all along y = 16), 1 m spacing; `more_water` and `more_numerics` are
+/// appended to the initial water's and the numerics' lists.
+fn bank_basin_json(manning: f64, more_water: &str, more_numerics: &str) -> String {
+    format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
+        "terrain": {{ "plane": {{ "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": 0.05 }} }},
+        "manning": {manning},
+        "initial_water": [ {{ "box": [0, 0, 100, 20], "level": 0.8 }}{more_water} ],
+        "numerics": {{ "particle_spacing_m": 1{more_numerics} }} }}"#
+    )
+}
+
 /// The seiche basin below at rest: a closed 100 x 20 m basin, bed z = 0.05 y, a lake at 0.8 m
 /// with its shoreline all along y = 16, frictionless, 1 m spacing, settled for 60 s first, then
 /// 300 s. Bound as the other lakes: max |v| ≤ 1e-3 m/s. Settled, the lake was still to 1.8e-6
@@ -622,12 +635,8 @@ fn lake_at_rest_against_a_dry_step_bank() {
 /// velocity (crates/sph sim.rs, `ForceInputs::edge_relaxation`) damps it.
 #[test]
 fn lake_at_rest_on_a_bank_with_a_shoreline() {
-    let json = r#"{ "version": 1, "dimensions": 2, "duration_s": 300,
-        "terrain": { "plane": { "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": 0.05 } },
-        "manning": 0,
-        "initial_water": [ { "box": [0, 0, 100, 20], "level": 0.8 } ],
-        "numerics": { "particle_spacing_m": 1, "initial_settling_s": 60 } }"#;
-    let (vmax, eta, w) = lake_watch(json, 300.0, 0.8, 0.05);
+    let json = bank_basin_json(0.0, "", r#", "initial_settling_s": 60"#);
+    let (vmax, eta, w) = lake_watch(&json, 300.0, 0.8, 0.05);
     println!(
         "lake at rest on a bank: max |v| {vmax:.3e} m/s, max |eta - eta0| {eta:.3e} m; {}",
         w.summary()
@@ -734,13 +743,8 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
             With the Wendland C2 kernel at 2.4 both grow (0.8 m: 10 cm by 200-300 s; 1.2 m: 5-7 cm by \
             500-600 s), a 2.2 m lake decays. The wet/dry-edge imbalance of lake_at_rest_in_a_bowl_with_wet_dry_edges"]
 fn seiche_on_a_bank_with_a_shoreline_does_not_grow() {
-    let json = r#"{ "version": 1, "dimensions": 2, "duration_s": 900,
-        "terrain": { "plane": { "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": 0.05 } },
-        "manning": 0.02,
-        "initial_water": [ { "box": [0, 0, 100, 20], "level": 0.8 },
-                           { "box": [45, 0, 55, 20], "level": 0.83 } ],
-        "numerics": { "particle_spacing_m": 1 } }"#;
-    let mut w = Watched::new(json, 2);
+    let json = bank_basin_json(0.02, r#", { "box": [45, 0, 55, 20], "level": 0.83 }"#, "");
+    let mut w = Watched::new(&json, 2);
     let at_rest = w.sim.volume_m3();
     let gauges = [
         (5.0, 2.0),
