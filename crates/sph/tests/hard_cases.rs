@@ -612,15 +612,16 @@ fn lake_at_rest_against_a_dry_step_bank() {
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
-/// The seiche's basin: closed, 100 x 20 m, its bed rising across it (z = 0.05 y), a lake at
-/// 0.8 m (a shoreline all along y = 16), 1 m spacing; `more_water` and `more_numerics` are
-/// appended to the initial water's and the numerics' lists.
-fn bank_basin_json(manning: f64, more_water: &str, more_numerics: &str) -> String {
+/// The seiche's basin: closed, 100 x 20 m, its bed rising across it (z = `slope` y), a lake at
+/// 16 `slope` (a shoreline all along y = 16; 0.8 m on the seiche's 5 % bank), 1 m spacing;
+/// `more_water` and `more_numerics` are appended to the initial water's and the numerics' lists.
+fn bank_basin_json(slope: f64, manning: f64, more_water: &str, more_numerics: &str) -> String {
+    let level = 16.0 * slope;
     format!(
         r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
-        "terrain": {{ "plane": {{ "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": 0.05 }} }},
+        "terrain": {{ "plane": {{ "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": {slope} }} }},
         "manning": {manning},
-        "initial_water": [ {{ "box": [0, 0, 100, 20], "level": 0.8 }}{more_water} ],
+        "initial_water": [ {{ "box": [0, 0, 100, 20], "level": {level} }}{more_water} ],
         "numerics": {{ "particle_spacing_m": 1{more_numerics} }} }}"#
     )
 }
@@ -635,12 +636,33 @@ fn bank_basin_json(manning: f64, more_water: &str, more_numerics: &str) -> Strin
 /// velocity (crates/sph sim.rs, `ForceInputs::edge_relaxation`) damps it.
 #[test]
 fn lake_at_rest_on_a_bank_with_a_shoreline() {
-    let json = bank_basin_json(0.0, "", r#", "initial_settling_s": 60"#);
-    let (vmax, eta, w) = lake_watch(&json, 300.0, 0.8, 0.05);
+    let vmax = settled_lake_on_a_bank(0.05);
+    assert!(vmax <= 1e-3, "max |v| {vmax}");
+}
+
+/// The lake at rest of [`bank_basin_json`] on a bank of `slope`, frictionless, settled for 60 s,
+/// then 300 s: its max |v| (m/s), printed with the run's summary.
+fn settled_lake_on_a_bank(slope: f64) -> f64 {
+    let json = bank_basin_json(slope, 0.0, "", r#", "initial_settling_s": 60"#);
+    let (vmax, eta, w) = lake_watch(&json, 300.0, 16.0 * slope, 0.05);
     println!(
-        "lake at rest on a bank: max |v| {vmax:.3e} m/s, max |eta - eta0| {eta:.3e} m; {}",
+        "lake at rest on a bank of slope {slope}: max |v| {vmax:.3e} m/s, max |eta - eta0| {eta:.3e} m; {}",
         w.summary()
     );
+    vmax
+}
+
+/// The same lake at rest on a 20 % bank (bed z = 0.2 y, level 3.2 m, the shoreline again along
+/// y = 16), settled for 60 s, then 300 s: max |v| ≤ 1e-3 m/s as on the 5 % bank.
+#[test]
+#[ignore = "reached (session 34): 9.2e-3 m/s by 300 s, growing tenfold every 30 s or so from 180 s (4.9e-7 m/s), \
+            the at-rest shoreline mode that the still edge particles' relaxation (rate 4 c/h) damps on the 5 % bank. \
+            A 10 % bank holds to 300 s (7.4e-7 m/s); on a 30 % bank 0.12 m/s by 300 s, the shoreline 0.17 m up \
+            the bank and the energy rising. Other rates on the 20 % bank are worse: 0 (no relaxation) 0.97 m/s, \
+            2 c/h 0.61, 8 c/h 1.13, 16 c/h 3.5 m/s. The completion's force has no reaction; see BENCHMARKS.md \
+            session 34"]
+fn lake_at_rest_on_a_steep_bank_with_a_shoreline() {
+    let vmax = settled_lake_on_a_bank(0.2);
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
@@ -743,7 +765,12 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
             With the Wendland C2 kernel at 2.4 both grow (0.8 m: 10 cm by 200-300 s; 1.2 m: 5-7 cm by \
             500-600 s), a 2.2 m lake decays. The wet/dry-edge imbalance of lake_at_rest_in_a_bowl_with_wet_dry_edges"]
 fn seiche_on_a_bank_with_a_shoreline_does_not_grow() {
-    let json = bank_basin_json(0.02, r#", { "box": [45, 0, 55, 20], "level": 0.83 }"#, "");
+    let json = bank_basin_json(
+        0.05,
+        0.02,
+        r#", { "box": [45, 0, 55, 20], "level": 0.83 }"#,
+        "",
+    );
     let mut w = Watched::new(&json, 2);
     let at_rest = w.sim.volume_m3();
     let gauges = [
