@@ -612,11 +612,19 @@ fn lake_at_rest_against_a_dry_step_bank() {
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
+/// Where the bank basin's lake at rest meets its bank (m from the deep wall, y = 0).
+const BANK_SHORELINE_Y: f64 = 16.0;
+
+/// The level of the bank basin's lake at rest on a bank of `slope` (m): 0.8 on the seiche's 5 %.
+fn bank_level(slope: f64) -> f64 {
+    BANK_SHORELINE_Y * slope
+}
+
 /// The seiche's basin: closed, 100 x 20 m, its bed rising across it (z = `slope` y), a lake at
-/// 16 `slope` (a shoreline all along y = 16; 0.8 m on the seiche's 5 % bank), 1 m spacing;
-/// `more_water` and `more_numerics` are appended to the initial water's and the numerics' lists.
+/// [`bank_level`] (its shoreline all along y = [`BANK_SHORELINE_Y`]), 1 m spacing; `more_water`
+/// and `more_numerics` are appended to the initial water's and the numerics' lists.
 fn bank_basin_json(slope: f64, manning: f64, more_water: &str, more_numerics: &str) -> String {
-    let level = 16.0 * slope;
+    let level = bank_level(slope);
     format!(
         r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
         "terrain": {{ "plane": {{ "extent": [0, 0, 100, 20], "z0": 0.0, "slope_x": 0, "slope_y": {slope} }} }},
@@ -644,7 +652,7 @@ fn lake_at_rest_on_a_bank_with_a_shoreline() {
 /// then 300 s: its max |v| (m/s), printed with the run's summary.
 fn settled_lake_on_a_bank(slope: f64) -> f64 {
     let json = bank_basin_json(slope, 0.0, "", r#", "initial_settling_s": 60"#);
-    let (vmax, eta, w) = lake_watch(&json, 300.0, 16.0 * slope, 0.05);
+    let (vmax, eta, w) = lake_watch(&json, 300.0, bank_level(slope), 0.05);
     println!(
         "lake at rest on a bank of slope {slope}: max |v| {vmax:.3e} m/s, max |eta - eta0| {eta:.3e} m; {}",
         w.summary()
