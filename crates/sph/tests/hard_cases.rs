@@ -669,7 +669,8 @@ fn settled_lake_on_a_bank(slope: f64) -> f64 {
             the bank and the energy rising. Other rates on the 20 % bank are worse: 0 (no relaxation) 0.97 m/s, \
             2 c/h 0.61, 8 c/h 1.13, 16 c/h 3.5 m/s. Session 35: the completion given its reaction 2.3 m/s by 280 s \
             (a mode at the end wall growing from 90 s); the relaxation made a pair damping 0.13 m/s by 160 s (still to \
-            1e-8 m/s until 120 s, then growing at 0.8 /s). The capped completion is a difference-form force, not the \
+            1e-8 m/s until 120 s, then growing at 0.8 /s; at CFL 0.2 a mode growing at 0.05 /s, where the landed \
+            relaxation's grows at 0.07 /s at both CFL 0.2 and 0.4). The capped completion is a difference-form force, not the \
             gradient of an energy; see BENCHMARKS.md sessions 34 and 35"]
 fn lake_at_rest_on_a_steep_bank_with_a_shoreline() {
     let vmax = settled_lake_on_a_bank(0.2);
