@@ -2136,13 +2136,9 @@ impl ForceInputs<'_> {
     /// 33). Where its rise is capped at the particle's depth, the completion turns the
     /// particle's pressure and bed force into the difference form ρ* Σ_j V_j (η_j − η_i)
     /// (P_i ∇W(h_i) + P_j ∇W(h_j)), η = d + b̃: zero for a level surface on a cut kernel, but
-    /// not the gradient of an energy. A reaction alone does not mend that: with each neighbour
-    /// taking −m_i / m_j of the completion's pair terms and no relaxation, the lake on a 5 %
-    /// bank ran to 0.34 m/s within 50 s (session 35). The relaxation damps the mode and leaves
-    /// a uniform flow as it is. It is one-sided; made a pair damping (each neighbour pulled
-    /// back by what it gives, which can only take energy out), it only moved the mode: on the
-    /// 20 % bank at CFL 0.2 a deeper row's grew at 0.05 /s, against the landed one's 0.07 /s
-    /// (at CFL 0.4 its explicit reactions broke the lake up at 0.8 /s). Its rate is
+    /// not the gradient of an energy; giving it a reaction, or making this relaxation a pair
+    /// damping, did not stop the mode (BENCHMARKS.md, session 35). The relaxation damps the
+    /// mode and leaves a uniform flow as it is. Its rate is
     /// γ = α c_i / h_i (1 − Fr_i), Fr_i = |u_i| / √(g d_i): still water only, so a front running
     /// onto dry ground keeps its speed (down a 10 % slope the relaxation without the Froude
     /// factor slowed the leading particle by 12 %). Over the step it is the exact exponential,

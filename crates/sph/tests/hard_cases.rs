@@ -615,6 +615,9 @@ fn lake_at_rest_against_a_dry_step_bank() {
 /// Where the bank basin's lake at rest meets its bank (m from the deep wall, y = 0).
 const BANK_SHORELINE_Y: f64 = 16.0;
 
+/// The seiche's bank: the bed rises 5 cm per metre across the basin.
+const SEICHE_BANK_SLOPE: f64 = 0.05;
+
 /// The level of the bank basin's lake at rest on a bank of `slope` (m): 0.8 on the seiche's 5 %.
 fn bank_level(slope: f64) -> f64 {
     BANK_SHORELINE_Y * slope
@@ -644,7 +647,7 @@ fn bank_basin_json(slope: f64, manning: f64, more_water: &str, more_numerics: &s
 /// velocity (crates/sph sim.rs, `ForceInputs::edge_relaxation`) damps it.
 #[test]
 fn lake_at_rest_on_a_bank_with_a_shoreline() {
-    let vmax = settled_lake_on_a_bank(0.05);
+    let vmax = settled_lake_on_a_bank(SEICHE_BANK_SLOPE);
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
@@ -667,11 +670,10 @@ fn settled_lake_on_a_bank(slope: f64) -> f64 {
             the at-rest shoreline mode that the still edge particles' relaxation (rate 4 c/h) damps on the 5 % bank. \
             A 10 % bank holds to 300 s (7.4e-7 m/s); on a 30 % bank 0.12 m/s by 300 s, the shoreline 0.17 m up \
             the bank and the energy rising. Other rates on the 20 % bank are worse: 0 (no relaxation) 0.97 m/s, \
-            2 c/h 0.61, 8 c/h 1.13, 16 c/h 3.5 m/s. Session 35: the completion given its reaction 2.3 m/s by 280 s \
-            (a mode at the end wall growing from 90 s); the relaxation made a pair damping 0.13 m/s by 160 s (still to \
-            1e-8 m/s until 120 s, then growing at 0.8 /s; at CFL 0.2 a mode growing at 0.05 /s, where the landed \
-            relaxation's grows at 0.07 /s at both CFL 0.2 and 0.4). The capped completion is a difference-form force, not the \
-            gradient of an energy; see BENCHMARKS.md sessions 34 and 35"]
+            2 c/h 0.61, 8 c/h 1.13, 16 c/h 3.5 m/s. Session 35: the mode grows at 0.07 /s at CFL 0.2 and 0.4 alike; \
+            the completion given its reaction 2.3 m/s by 280 s (a mode at the end wall growing from 90 s); the \
+            relaxation made a pair damping only moves the mode (0.05 /s at CFL 0.2). The capped completion is a \
+            difference-form force, not the gradient of an energy; see BENCHMARKS.md sessions 34 and 35"]
 fn lake_at_rest_on_a_steep_bank_with_a_shoreline() {
     let vmax = settled_lake_on_a_bank(0.2);
     assert!(vmax <= 1e-3, "max |v| {vmax}");
@@ -777,7 +779,7 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
             500-600 s), a 2.2 m lake decays. The wet/dry-edge imbalance of lake_at_rest_in_a_bowl_with_wet_dry_edges"]
 fn seiche_on_a_bank_with_a_shoreline_does_not_grow() {
     let json = bank_basin_json(
-        0.05,
+        SEICHE_BANK_SLOPE,
         0.02,
         r#", { "box": [45, 0, 55, 20], "level": 0.83 }"#,
         "",
