@@ -75,12 +75,13 @@ fn lake_at_rest_over_a_bump_2d_grid() {
 
 /// The steep bump of LeVeque's test, 0.8 exp(−5(x−0.9)² − 50(y−0.5)²): its 0.1 m cross-width
 /// is only 5 particle spacings at 2 cm, and the SPH depth's O(h²) smoothing error shows.
-/// Figures in BENCHMARKS.md (the closed-domain solver's accuracy table, and session 35).
+/// Figures in BENCHMARKS.md (the closed-domain solver's accuracy table, and sessions 35 and 36).
 #[test]
 #[ignore = "reported figure: max |v| about 2e-2 m/s at 2 cm spacing, 5e-3 at 1 cm; the 1e-3 bound needs about 0.5 cm. \
             Settled first (session 35, numerics.initial_settling_s 5) it is not a fix: at 2 cm 1.3e-5 m/s at 2 s, then \
             a mode grows 30-fold every 2 s from 8 s to 5.9e-2 m/s at 24 s; at 1 cm the same from 28 s. Lakes hold where \
-            the bed rises across a kernel by less than about 0.6 of the depth (BENCHMARKS.md, session 35)"]
+            the bed rises across a kernel by less than about 0.6 of the depth. The mode is the lattice's Nyquist shear across the \
+            ridge; a first-moment stiffness holds it for 40 s but halves the time step (BENCHMARKS.md, sessions 35 and 36)"]
 fn lake_at_rest_over_the_steep_bump_2d_grid() {
     let terrain = grid_terrain(|x, y| {
         0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp()
