@@ -396,6 +396,26 @@ fn wrong_types_name_what_was_expected() {
             "cubic spline kernel at smoothing_ratio 1.2",
         );
     }
+    // Above its range the explicit step breaks; a 1D lattice has no shear to stiffen.
+    for c in [0.6, -0.1] {
+        let mut v = plane_2d();
+        v["numerics"]["lattice_shear_stiffness"] = json!(c);
+        assert_refused(
+            &v,
+            "numerics.lattice_shear_stiffness",
+            "must be in [0, 0.5]",
+        );
+    }
+    let mut v = plane_2d();
+    v["numerics"]["lattice_shear_stiffness"] = json!(0.5);
+    assert!(load(&v.to_string()).is_ok());
+    let mut v = channel_1d();
+    v["numerics"]["lattice_shear_stiffness"] = json!(0.1);
+    assert_refused(
+        &v,
+        "numerics.lattice_shear_stiffness",
+        "is for 2D scenarios",
+    );
     assert_refused(
         &with(plane_2d(), &[("/initial_water", json!({}))]),
         "initial_water",

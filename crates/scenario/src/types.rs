@@ -241,6 +241,10 @@ pub struct Numerics {
     /// default smoothing ratio; an extension of the format).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lattice_shear_correction: Option<bool>,
+    /// Stiffen the particle lattice against its shortest shear waves (2D; an extension of the
+    /// format): the coefficient c of the energy c Σ (g / 2ρ*) m ρ (curl M)², 0 (off) by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice_shear_stiffness: Option<f64>,
 }
 
 /// `numerics.stop_when_steady`: the run stops at the first output time at which, over the last
@@ -273,6 +277,9 @@ impl Numerics {
     }
     pub fn lattice_shear_correction(&self) -> bool {
         self.lattice_shear_correction.unwrap_or(false)
+    }
+    pub fn lattice_shear_stiffness(&self) -> f64 {
+        self.lattice_shear_stiffness.unwrap_or(0.0)
     }
 }
 

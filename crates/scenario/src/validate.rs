@@ -10,6 +10,10 @@ pub const CFL_RANGE: (f64, f64) = (0.0, 1.0);
 /// below 1 a particle barely sees its neighbours; above 3 the kernel spans so many particles
 /// that the run is slow and over-smoothed for no gain.
 pub const SMOOTHING_RATIO_RANGE: (f64, f64) = (1.0, 3.0);
+
+/// `numerics.lattice_shear_stiffness` must lie in this range: at the default CFL 0.4 the settled
+/// lake over LeVeque's steep bump needs about 0.5 and the explicit step breaks at 0.7.
+pub const LATTICE_SHEAR_STIFFNESS_RANGE: (f64, f64) = (0.0, 0.5);
 /// At most this many output intervals in a run (`duration_s / output.interval_s`): guards
 /// against a tiny interval filling the disk.
 pub const MAX_OUTPUT_STEPS: f64 = 1e6;
@@ -134,6 +138,12 @@ pub fn validate(scenario: &Scenario) -> Result<(), ScenarioError> {
     output(&scenario.output, scenario.duration_s)?;
     numerics(&scenario.numerics)?;
     let n = &scenario.numerics;
+    if n.lattice_shear_stiffness() != 0.0 && dims != 2 {
+        return fail(
+            "numerics.lattice_shear_stiffness",
+            "is for 2D scenarios (a 1D lattice has no shear)".to_string(),
+        );
+    }
     if n.lattice_shear_correction() {
         // Its coefficient is fitted to the square lattice of the cubic spline at 1.2 spacings.
         let fitted = dims == 2
@@ -580,6 +590,19 @@ fn numerics(n: &Numerics) -> Check {
     }
     if let Some(d) = n.min_friction_depth_m {
         positive("numerics.min_friction_depth_m", d)?;
+    }
+    if let Some(c) = n.lattice_shear_stiffness {
+        finite("numerics.lattice_shear_stiffness", c)?;
+        let (lo, hi) = LATTICE_SHEAR_STIFFNESS_RANGE;
+        if !(lo..=hi).contains(&c) {
+            return fail(
+                "numerics.lattice_shear_stiffness",
+                format!(
+                    "must be in [{lo}, {hi}] (above about 0.6 the explicit step is unstable at the \
+                     default CFL), found {c}"
+                ),
+            );
+        }
     }
     if let Some(steady) = &n.stop_when_steady {
         positive("numerics.stop_when_steady.tolerance", steady.tolerance)?;

@@ -191,6 +191,11 @@ pub(crate) fn params(prepared: &Prepared, spacing: f64) -> Params {
         } else {
             0.0
         },
+        shear_stiffness: if dim == 2 {
+            s.numerics.lattice_shear_stiffness()
+        } else {
+            0.0
+        },
     }
 }
 

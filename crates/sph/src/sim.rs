@@ -84,6 +84,9 @@ pub struct Params {
     pub max_smoothing_length: f64,
     /// The lattice-shear correction's coefficient c (0: off; see `Simulation::compute_shear`).
     pub shear_correction: f64,
+    /// The lattice-shear stiffness's coefficient c (0: off; see
+    /// `Simulation::compute_shear_stiffness`).
+    pub shear_stiffness: f64,
 }
 
 /// The particles and everything one step needs.
@@ -146,6 +149,14 @@ pub struct Simulation {
     shear_h: Vec<[f64; 2]>,
     /// and what the force pass reads.
     shear_terms: Vec<ShearTerms>,
+    /// The lattice-shear stiffness, per point (all three empty when it is off; rebuilt every
+    /// step, see `compute_shear_stiffness`): the kernel's first moment M, curl M (then the
+    /// weight 2 c (g / 2ρ*) m ρ curl M), and Q = ∂E/∂M, what the force pass reads;
+    stiffness_moment: Vec<[f64; 2]>,
+    stiffness_curl: Vec<f64>,
+    stiffness_q: Vec<[f64; 2]>,
+    /// and its energy at the last evaluation (J).
+    stiffness_energy_j: f64,
     /// R^{4/3} of each fluid particle for the friction (R the hydraulic radius), and whether
     /// it still matches the densities and the particles (see `update_friction_radius`).
     friction_radius_power: Vec<f64>,
@@ -289,6 +300,10 @@ impl Simulation {
             shear: Vec::new(),
             shear_h: Vec::new(),
             shear_terms: Vec::new(),
+            stiffness_moment: Vec::new(),
+            stiffness_curl: Vec::new(),
+            stiffness_q: Vec::new(),
+            stiffness_energy_j: 0.0,
             friction_radius_power: Vec::new(),
             friction_radius_valid: false,
             search_radius: vec![0.0; n],
@@ -576,6 +591,9 @@ impl Simulation {
         self.compute_velocity_gradients();
         if self.params.shear_correction != 0.0 {
             self.compute_shear();
+        }
+        if self.params.shear_stiffness != 0.0 {
+            self.compute_shear_stiffness();
         }
         let gradients = Instant::now();
         self.compute_forces(dt);
@@ -1542,6 +1560,141 @@ impl Simulation {
         });
     }
 
+    /// The lattice-shear stiffness: the energy E = c Σ_i (g / 2ρ*) m_i ρ_i (curl M)_i², whose
+    /// gradient the force pass adds (2D, `numerics.lattice_shear_stiffness`).
+    ///
+    /// Why: M_i = Σ_j V_j W(r_ij, h_i) (x_j − x_i) / h_i, the first moment of a particle's
+    /// kernel over its neighbours' volumes, is zero on any uniformly strained lattice and as
+    /// small as the quadrature's error in a smooth flow. A shear wave of the lattice at its
+    /// shortest wavelength makes it first order, and water does not resist a shear: the
+    /// square lattice holds such a wave only by its small shear rigidity. Over a ridge whose
+    /// bed bends down steeply for the depth, a column sliding off the crest gains more than
+    /// that rigidity gives, and a lake at rest over LeVeque's steep bump grew from round-off
+    /// (BENCHMARKS.md, session 36). Such a wave makes M a field that turns (its curl is large),
+    /// a compression wave one that does not, so an energy of the curl stiffens the shear
+    /// wave and leaves compression waves as they are (Stoker 2D in a channel keeps its
+    /// figures). It vanishes in the continuum, as M does.
+    ///
+    /// Three gathers: M (ghosts mirrored), curl M (ghosts: the source's times the mirror's
+    /// determinant, a reflection turns it), then Q = ∂E/∂M (ghosts mirrored), which the force
+    /// pass turns into −∂E/∂x through ∂M/∂x. V and h are held fixed in the gradient. The
+    /// points after the ghosts (buffers, reservoirs, outfalls) take no part.
+    #[inline(never)]
+    fn compute_shear_stiffness(&mut self) {
+        let n = self.n;
+        let total = self.x.len();
+        let points = &self.pair_points[..total];
+        let lists = &self.lists;
+        let kernel = self.kernel;
+        let (sources, mirrors) = (&self.ghost_source[..], &self.ghost_mirror[..]);
+        let turn = |k: usize, [x, y]: [f64; 2]| {
+            let m = &mirrors[k].m;
+            [m[0] * x + m[1] * y, m[2] * x + m[3] * y]
+        };
+        for v in [&mut self.stiffness_moment, &mut self.stiffness_q] {
+            v.clear();
+            v.resize(total, [0.0; 2]);
+        }
+        self.stiffness_curl.clear();
+        self.stiffness_curl.resize(total, 0.0);
+        // M.
+        self.stiffness_moment[..n]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, out)| {
+                let pi = &points[i];
+                let at = kernel.at(pi.h);
+                let (mut mx, mut my) = (0.0, 0.0);
+                for &j in lists.of(i) {
+                    let pj = &points[j as usize];
+                    let (dx, dy) = (pj.x - pi.x, pj.y - pi.y);
+                    let (w, _) = at.w_and_dw(norm(dx, dy));
+                    mx += pj.volume * w * dx;
+                    my += pj.volume * w * dy;
+                }
+                *out = [mx * at.inv_h(), my * at.inv_h()];
+            });
+        mirror_to_ghosts(&mut self.stiffness_moment, n, sources, |k, m| turn(k, *m));
+        // curl M_i = Σ_j V_j (M_j − M_i) × ∇W_ij(h_i), then the weight 2 c (g / 2ρ*) m ρ curl.
+        let moment = &self.stiffness_moment[..];
+        self.stiffness_curl[..n]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, out)| {
+                let pi = &points[i];
+                let at = kernel.at(pi.h);
+                let mut curl = 0.0;
+                for &j in lists.of(i) {
+                    let j = j as usize;
+                    let pj = &points[j];
+                    let (dx, dy) = (pi.x - pj.x, pi.y - pj.y);
+                    let r = norm(dx, dy);
+                    if r == 0.0 {
+                        continue;
+                    }
+                    let f = at.dw_dr_over_r(r, 1.0 / r);
+                    let (ax, ay) = (moment[j][0] - moment[i][0], moment[j][1] - moment[i][1]);
+                    curl += pj.volume * f * (ax * dy - ay * dx);
+                }
+                *out = curl;
+            });
+        {
+            let (fluid, ghosts) = self.stiffness_curl.split_at_mut(n);
+            for (k, g) in ghosts[..sources.len()].iter_mut().enumerate() {
+                let m = &mirrors[k].m;
+                *g = (m[0] * m[3] - m[1] * m[2]) * fluid[sources[k] as usize];
+            }
+        }
+        let coefficient =
+            self.params.shear_stiffness * GRAVITY / (2.0 * self.params.density_per_depth);
+        self.stiffness_energy_j = (0..n)
+            .map(|i| {
+                let c = self.stiffness_curl[i];
+                coefficient * points[i].mass * points[i].density * c * c
+            })
+            .sum();
+        let ghosts_end = n + sources.len();
+        self.stiffness_curl[..ghosts_end]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, c)| *c *= 2.0 * coefficient * points[i].mass * points[i].density);
+        // Q_k = −w_k Σ_j V_j R(∇W_kj(h_k)) + Σ_j w_j V_k R(∇W_jk(h_j)), R(a) = (a_y, −a_x).
+        let weight = &self.stiffness_curl[..];
+        self.stiffness_q[..n]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(k, out)| {
+                let pk = &points[k];
+                let at = kernel.at(pk.h);
+                let (mut qx, mut qy) = (0.0, 0.0);
+                for &j in lists.of(k) {
+                    let j = j as usize;
+                    let pj = &points[j];
+                    let (dx, dy) = (pk.x - pj.x, pk.y - pj.y);
+                    let r = norm(dx, dy);
+                    if r == 0.0 {
+                        continue;
+                    }
+                    let inv_r = 1.0 / r;
+                    // ∇W_kj(h_k) = f_k (dx, dy); ∇W_jk(h_j) = −f_j (dx, dy).
+                    let own = weight[k] * pj.volume * at.dw_dr_over_r(r, inv_r);
+                    let theirs = weight[j]
+                        * pk.volume
+                        * crate::kernel::gradient_factor(
+                            kernel.shape(),
+                            pj.inv_h,
+                            pj.dw_norm,
+                            r,
+                            inv_r,
+                        );
+                    qx -= (own + theirs) * dy;
+                    qy += (own + theirs) * dx;
+                }
+                *out = [qx, qy];
+            });
+        mirror_to_ghosts(&mut self.stiffness_q, n, sources, |k, q| turn(k, *q));
+    }
+
     /// Accelerations: the symmetric internal force t with stabilisation, and the bed.
     ///
     /// The bed-following form is dv/dt = −t − [(g + v·K·v − t·∇b) / (1 + |∇b|²)] ∇b
@@ -1575,6 +1728,11 @@ impl Simulation {
                 &[]
             },
             shear_c: self.params.shear_correction * GRAVITY / (2.0 * self.params.density_per_depth),
+            stiffness: if self.params.shear_stiffness != 0.0 {
+                &self.stiffness_q[..total]
+            } else {
+                &[]
+            },
             smoothing_rate_factor: &self.smoothing_rate_factor,
             dt,
         };
@@ -1628,16 +1786,18 @@ impl Simulation {
             .sum()
     }
 
-    /// Kinetic plus potential energy (J): Σ m (|v|²/2 + g b + g d / 2).
+    /// Kinetic plus potential energy (J): Σ m (|v|²/2 + g b + g d / 2), and the lattice-shear
+    /// stiffness's energy where it is on.
     pub fn energy_j(&self) -> f64 {
-        (0..self.n)
+        let water: f64 = (0..self.n)
             .map(|i| {
                 let b = self.bed.z(self.x[i], self.y[i]);
                 let d = self.depth(i);
                 self.mass[i]
                     * (0.5 * (self.vx[i].powi(2) + self.vy[i].powi(2)) + GRAVITY * (b + 0.5 * d))
             })
-            .sum()
+            .sum();
+        water + self.stiffness_energy_j
     }
 
     pub fn has_invalid_state(&self) -> bool {
@@ -1869,6 +2029,8 @@ struct ForceInputs<'a> {
     shear: &'a [ShearTerms],
     /// c g / 2ρ*.
     shear_c: f64,
+    /// Q of `Simulation::compute_shear_stiffness` per point; empty when the stiffness is off.
+    stiffness: &'a [[f64; 2]],
     /// See `Simulation::smoothing_rate_factor`.
     smoothing_rate_factor: &'a [f64],
     /// The step the accelerations are for (the edge relaxation is taken over it).
@@ -2006,6 +2168,13 @@ impl ForceInputs<'_> {
         let (mut mx, mut my) = (0.0, 0.0);
         let shear_on = !self.shear.is_empty();
         let (mut cx, mut cy) = (0.0, 0.0);
+        let stiff_on = !self.stiffness.is_empty();
+        let (mut kx, mut ky) = (0.0, 0.0);
+        let (qi, w_norm_i, v_i) = if stiff_on {
+            (self.stiffness[i], at_i.dw_norm() / at_i.inv_h(), me.volume)
+        } else {
+            ([0.0; 2], 0.0, 0.0)
+        };
         for (k, &j) in list.iter().enumerate() {
             let nb = &points[j as usize];
             let r = distance[k];
@@ -2058,6 +2227,22 @@ impl ForceInputs<'_> {
                 cx += radial * dx - turn * dy;
                 cy += radial * dy + turn * dx;
             }
+            if stiff_on {
+                // −∂E/∂x_i through M_i and M_j: (V_j / h_i) [W(h_i) Q_i + f_i x_ij (x_ij · Q_i)]
+                // − (V_i / h_j) [W(h_j) Q_j + f_j x_ij (x_ij · Q_j)].
+                let qj = self.stiffness[j as usize];
+                let w_i = w_norm_i * unit_w_of::<SHAPE>(r * at_i.inv_h());
+                let w_j = nb.dw_norm / nb.inv_h * unit_w_of::<SHAPE>(r * nb.inv_h);
+                let (di, dj) = (dx * qi[0] + dy * qi[1], dx * qj[0] + dy * qj[1]);
+                let (si, sj) = (nb.volume * at_i.inv_h(), v_i * nb.inv_h);
+                kx += si * (w_i * qi[0] + fi * dx * di) - sj * (w_j * qj[0] + fj * dx * dj);
+                ky += si * (w_i * qi[1] + fi * dy * di) - sj * (w_j * qj[1] + fj * dy * dj);
+            }
+        }
+        if stiff_on {
+            // a = F / m, and the pass returns −t.
+            tx -= kx * inv_mi;
+            ty -= ky * inv_mi;
         }
         if shear_on {
             // F = −∂V/∂x = c (g / 2ρ*) Σ Λ · ∂D/∂x; t = −F / m.
@@ -2455,6 +2640,7 @@ mod tests {
             spacing_m: 0.1,
             max_smoothing_length: 1.0,
             shear_correction: 0.0,
+            shear_stiffness: 0.0,
         }
     }
 

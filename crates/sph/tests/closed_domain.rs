@@ -6,7 +6,16 @@ use common::*;
 use floodsph_results::gauges_csv;
 use floodsph_sph::{run, NoObserver, Simulation};
 
-fn channel_2d(h_l: f64, h_r: f64, dx: f64, length: f64, width: f64, eta: f64) -> String {
+/// A dam in a 2D channel; `stiffness`: `numerics.lattice_shear_stiffness`.
+fn channel_2d(
+    h_l: f64,
+    h_r: f64,
+    dx: f64,
+    length: f64,
+    width: f64,
+    eta: f64,
+    stiffness: f64,
+) -> String {
     let x0 = length / 2.0;
     format!(
         r#"{{ "version": 1, "dimensions": 2, "duration_s": 1,
@@ -14,14 +23,21 @@ fn channel_2d(h_l: f64, h_r: f64, dx: f64, length: f64, width: f64, eta: f64) ->
         "manning": 0,
         "initial_water": [ {{ "box": [0, 0, {x0}, {width}], "depth": {h_l} }},
                            {{ "box": [{x0}, 0, {length}, {width}], "depth": {h_r} }} ],
-        "numerics": {{ "particle_spacing_m": {dx}, "smoothing_ratio": {eta} }} }}"#
+        "numerics": {{ "particle_spacing_m": {dx}, "smoothing_ratio": {eta},
+                       "lattice_shear_stiffness": {stiffness} }} }}"#
     )
 }
 
-fn stoker_2d(ratio: f64, eta: f64, check_cross_velocity: bool) {
+/// Stoker in the channel at 5 s: the worst L1 depth error / h_l of three lines along it, and the
+/// largest cross-channel speed / √(g h_l).
+fn stoker_2d_run(ratio: f64, eta: f64, stiffness: f64) -> (f64, f64) {
     let (h_l, dx, length, width, t) = (1.0, 0.1, 100.0, 1.0, 5.0);
     let h_r = ratio * h_l;
-    let sim = simulate(&channel_2d(h_l, h_r, dx, length, width, eta), t, 2);
+    let sim = simulate(
+        &channel_2d(h_l, h_r, dx, length, width, eta, stiffness),
+        t,
+        2,
+    );
     let x0 = length / 2.0;
     let (a, b) = (
         x0 - (G * h_l).sqrt() * t,
@@ -40,7 +56,14 @@ fn stoker_2d(ratio: f64, eta: f64, check_cross_velocity: bool) {
     }
     let snap = sim.snapshot();
     let vy = snap.iter().map(|p| p.vy.abs()).fold(0.0, f64::max) / (G * h_l).sqrt();
-    println!("Stoker 2D ratio {ratio}, eta {eta}: L1/h_l = {worst:.4e}, max |vy| / sqrt(g h0) = {vy:.3e}");
+    println!(
+        "Stoker 2D ratio {ratio}, eta {eta}, lattice-shear stiffness {stiffness}: L1/h_l = {worst:.4e}, max |vy| / sqrt(g h0) = {vy:.3e}"
+    );
+    (worst, vy)
+}
+
+fn stoker_2d(ratio: f64, eta: f64, check_cross_velocity: bool) {
+    let (worst, vy) = stoker_2d_run(ratio, eta, 0.0);
     assert!(worst <= 0.015, "L1 {worst}");
     if check_cross_velocity {
         assert!(vy <= 1e-3, "cross-channel velocity {vy}");
@@ -50,6 +73,20 @@ fn stoker_2d(ratio: f64, eta: f64, check_cross_velocity: bool) {
 #[test]
 fn stoker_2d_channel_ratio_0_5() {
     stoker_2d(0.5, 1.2, true);
+}
+
+/// The lattice-shear stiffness acts on shear waves of the lattice only: the compression of a
+/// bore along a channel keeps its error (to 0.1 %; 3.6216e-3 either way when written) and the
+/// flow stays one-dimensional.
+#[test]
+fn stoker_2d_channel_ratio_0_5_with_the_lattice_shear_stiffness() {
+    let (plain, _) = stoker_2d_run(0.5, 1.2, 0.0);
+    let (stiff, vy) = stoker_2d_run(0.5, 1.2, 0.5);
+    assert!(
+        (stiff - plain).abs() <= 1e-3 * plain,
+        "L1 {stiff} with the stiffness, {plain} without"
+    );
+    assert!(vy <= 1e-3, "cross-channel velocity {vy}");
 }
 
 #[test]

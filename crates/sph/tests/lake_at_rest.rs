@@ -81,7 +81,7 @@ fn lake_at_rest_over_a_bump_2d_grid() {
             Settled first (session 35, numerics.initial_settling_s 5) it is not a fix: at 2 cm 1.3e-5 m/s at 2 s, then \
             a mode grows 30-fold every 2 s from 8 s to 5.9e-2 m/s at 24 s; at 1 cm the same from 28 s. Lakes hold where \
             the bed rises across a kernel by less than about 0.6 of the depth. The mode is the lattice's Nyquist shear across the \
-            ridge; a first-moment stiffness holds it for 40 s but halves the time step (BENCHMARKS.md, sessions 35 and 36)"]
+            ridge; numerics.lattice_shear_stiffness 0.5 holds the settled lake (the test below; BENCHMARKS.md, sessions 35 and 36)"]
 fn lake_at_rest_over_the_steep_bump_2d_grid() {
     let terrain = grid_terrain(|x, y| {
         0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp()
@@ -89,6 +89,41 @@ fn lake_at_rest_over_the_steep_bump_2d_grid() {
     let (vmax, eta) = lake_2d(&terrain, 0.01, 2.0);
     println!("lake over steep bump 2D: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m");
     assert!(vmax <= 1e-3, "max |v| {vmax}");
+}
+
+/// The same bump under the same lake at 2 cm, settled for 5 s and watched for 40 s (62
+/// crossings), with `numerics.lattice_shear_stiffness` 0.5. Without the stiffness the lattice's
+/// shortest shear wave across the ridge grows from about 9 s (4e-2 m/s by 16 s); at 0.3 it
+/// grows from about 42 s (BENCHMARKS.md, session 36).
+#[test]
+fn lake_at_rest_over_the_steep_bump_2d_grid_settled_with_the_lattice_shear_stiffness() {
+    let terrain = grid_terrain(|x, y| {
+        0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp()
+    });
+    let json = format!(
+        r#"{{ "version": 1, "dimensions": 2, "duration_s": 1, "terrain": {terrain}, "manning": 0,
+        "initial_water": [ {{ "box": [0, 0, 2, 1], "level": 1.0 }} ],
+        "numerics": {{ "particle_spacing_m": 0.02, "initial_settling_s": 5,
+                       "lattice_shear_stiffness": 0.5 }} }}"#
+    );
+    let pool = pool(2);
+    let mut sim = Simulation::from_scenario(&prepared(&json), &pool).unwrap();
+    let energy_start = sim.energy_j();
+    let (mut vmax, mut eta) = (0.0f64, 0.0f64);
+    for k in 1..=20 {
+        sim.advance_to(2.0 * k as f64, &pool).unwrap();
+        for s in sim.snapshot() {
+            vmax = vmax.max(s.vx.hypot(s.vy));
+            eta = eta.max((s.depth + sim.bed_z(s.x, s.y) - 1.0).abs());
+        }
+    }
+    let energy_change = sim.energy_j() - energy_start;
+    println!(
+        "lake over steep bump 2D, settled, lattice-shear stiffness 0.5: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m, energy change {energy_change:.3e} J"
+    );
+    assert!(vmax <= 1e-3, "max |v| {vmax}");
+    // The kinetic energy of the lake (1,840 kg) moving at 1e-3 m/s: 9e-4 J.
+    assert!(energy_change <= 1e-3, "energy rose by {energy_change} J");
 }
 
 /// A 0.5 m step at x = 0.5 under a 1 m surface (the profile needs increasing x: a 1 mm ramp),
