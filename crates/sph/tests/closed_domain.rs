@@ -99,9 +99,10 @@ fn stoker_2d_channel_ratio_0_1() {
 /// reaches the next row across the channel, and a transverse mode grows from round-off (x1000
 /// every 0.25 s once the bore has formed) to 6e-2 sqrt(g h0) by 1.25 s: the rows break up.
 #[test]
-#[ignore = "reached (session 25): max |vy| = 6.6e-2 sqrt(g h0) at the default smoothing ratio 1.2 (bound 1e-3; \
-            met at 2.0 by stoker_2d_channel_ratio_0_1_wide_support); the depth is within 1.04 % L1 (5.7e-2 and \
-            1.00 % when the test was written)"]
+#[ignore = "reached (session 36): max |vy| = 7.7e-2 sqrt(g h0) at the default smoothing ratio 1.2 (bound 1e-3; \
+            met at 2.0 by stoker_2d_channel_ratio_0_1_wide_support); the depth is within 1.02 % L1 (6.6e-2 and 1.04 % \
+            in session 25, 5.7e-2 and 1.00 % when the test was written). numerics.lattice_shear_stiffness 0.3 gives \
+            7.5e-2 (BENCHMARKS.md, session 36)"]
 fn stoker_2d_channel_ratio_0_1_cross_velocity() {
     stoker_2d(0.1, 1.2, true);
 }
