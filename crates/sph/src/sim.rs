@@ -1602,16 +1602,14 @@ impl Simulation {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, out)| {
-                let pi = &points[i];
-                let at = kernel.at(pi.h);
+                let at = kernel.at(points[i].h);
                 let (mut mx, mut my) = (0.0, 0.0);
-                for &j in lists.of(i) {
-                    let pj = &points[j as usize];
-                    let (dx, dy) = (pj.x - pi.x, pj.y - pi.y);
-                    let (w, _) = at.w_and_dw(norm(dx, dy));
-                    mx += pj.volume * w * dx;
-                    my += pj.volume * w * dy;
-                }
+                // x_j − x_i = −(dx, dy).
+                for_each_pair(points, lists, i, |_, pj, dx, dy, r| {
+                    let (w, _) = at.w_and_dw(r);
+                    mx -= pj.volume * w * dx;
+                    my -= pj.volume * w * dy;
+                });
                 *out = [mx * at.inv_h(), my * at.inv_h()];
             });
         mirror_to_ghosts(&mut self.stiffness_moment, n, sources, |k, m| turn(k, *m));
@@ -1621,21 +1619,13 @@ impl Simulation {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, out)| {
-                let pi = &points[i];
-                let at = kernel.at(pi.h);
+                let at = kernel.at(points[i].h);
                 let mut curl = 0.0;
-                for &j in lists.of(i) {
-                    let j = j as usize;
-                    let pj = &points[j];
-                    let (dx, dy) = (pi.x - pj.x, pi.y - pj.y);
-                    let r = norm(dx, dy);
-                    if r == 0.0 {
-                        continue;
-                    }
+                for_each_pair(points, lists, i, |j, pj, dx, dy, r| {
                     let f = at.dw_dr_over_r(r, 1.0 / r);
                     let (ax, ay) = (moment[j][0] - moment[i][0], moment[j][1] - moment[i][1]);
                     curl += pj.volume * f * (ax * dy - ay * dx);
-                }
+                });
                 *out = curl;
             });
         {
@@ -1667,14 +1657,7 @@ impl Simulation {
                 let pk = &points[k];
                 let at = kernel.at(pk.h);
                 let (mut qx, mut qy) = (0.0, 0.0);
-                for &j in lists.of(k) {
-                    let j = j as usize;
-                    let pj = &points[j];
-                    let (dx, dy) = (pk.x - pj.x, pk.y - pj.y);
-                    let r = norm(dx, dy);
-                    if r == 0.0 {
-                        continue;
-                    }
+                for_each_pair(points, lists, k, |j, pj, dx, dy, r| {
                     let inv_r = 1.0 / r;
                     // ∇W_kj(h_k) = f_k (dx, dy); ∇W_jk(h_j) = −f_j (dx, dy).
                     let own = weight[k] * pj.volume * at.dw_dr_over_r(r, inv_r);
@@ -1689,7 +1672,7 @@ impl Simulation {
                         );
                     qx -= (own + theirs) * dy;
                     qy += (own + theirs) * dx;
-                }
+                });
                 *out = [qx, qy];
             });
         mirror_to_ghosts(&mut self.stiffness_q, n, sources, |k, q| turn(k, *q));
@@ -2498,6 +2481,27 @@ fn mirror_to_ghosts<T: Copy + Send + Sync>(
         .par_iter_mut()
         .enumerate()
         .for_each(|(k, g)| *g = image(k, &fluid[source[k] as usize]));
+}
+
+/// `pair(j, point j, dx, dy, r)` for each listed neighbour j of point i at r > 0, with
+/// (dx, dy) = x_i − x_j: the lattice-shear stiffness's three gathers.
+#[inline(always)]
+fn for_each_pair(
+    points: &[PairPoint],
+    lists: &NeighbourLists,
+    i: usize,
+    mut pair: impl FnMut(usize, &PairPoint, f64, f64, f64),
+) {
+    let pi = &points[i];
+    for &j in lists.of(i) {
+        let j = j as usize;
+        let pj = &points[j];
+        let (dx, dy) = (pi.x - pj.x, pi.y - pj.y);
+        let r = norm(dx, dy);
+        if r > 0.0 {
+            pair(j, pj, dx, dy, r);
+        }
+    }
 }
 
 /// ghost k ← fluid[source k], in parallel.
