@@ -688,6 +688,7 @@ fn bowl_json(
     cs: f64,
     dx: f64,
     surface: Option<&dyn Fn(f64) -> f64>,
+    numerics_extra: &str,
 ) -> String {
     let n = (2.0 * half / cs).round() as usize;
     let mut z = Vec::with_capacity(n * n);
@@ -727,7 +728,7 @@ fn bowl_json(
         "terrain": {{ "grid": {{ "x0": {}, "y0": {}, "cell_size": {cs}, "ncols": {n}, "nrows": {n}, "z": {z:?} }} }},
         "manning": 0,
         "initial_water": [ {level} ],
-        "numerics": {{ "particle_spacing_m": {dx} }} }}"#,
+        "numerics": {{ "particle_spacing_m": {dx}{numerics_extra} }} }}"#,
         -half, -half
     )
 }
@@ -739,14 +740,13 @@ fn bowl_json(
 /// 10 cm spacing, reached 0.072 m/s within 5 s, 3 % of √(g h0); with the bed term completed at
 /// wet/dry edges 0.0145 m/s over 50 s, 0.65 %, its energy never above the initial.)
 #[test]
-#[ignore = "reached (session 21, h from the smoothing density): max |v| 5.9e-2 m/s within 4 s at 10 cm spacing \
-            (bound 1 % of sqrt(g h0), 0.0198 m/s), surface off by 5.2 mm; the energy rises 2.5 times the peak kinetic \
-            energy (h from the mass density: 6.2e-2 m/s, 4.7 mm, 1.8 times); before the bed term \
-            was completed at wet/dry edges 0.195 m/s, 1.8 cm and 6.8 times; settled first (numerics.initial_settling_s) \
-            3.5e-2 m/s after 8 s, 0.118 after 40 s: the shoreline creeps outward while it settles"]
+#[ignore = "reached (session 37): max |v| 6.5e-2 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), \
+            0.0198 m/s), surface off by 4.5 mm; the energy rises 3.5 times the peak kinetic energy (session 21: 5.9e-2 m/s, \
+            5.2 mm, 2.5 times; before the bed term was completed at wet/dry edges 0.195 m/s, 1.8 cm and 6.8 times). \
+            Settled first it meets both bounds (the test below) but not the energy's"]
 fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
     let (a, h0) = (4.0, 0.4);
-    let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None);
+    let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None, "");
     let (vmax, eta, w) = lake_watch(&json, 4.0, h0, 0.01);
     let bound = 0.01 * (G * h0).sqrt();
     println!(
@@ -756,6 +756,60 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
     assert!(vmax <= bound, "max |v| {vmax}");
     assert!(eta <= 0.01, "surface off by {eta}");
     assert_energy(&w, "lake in a bowl");
+}
+
+/// The bowl's lake settled first (`numerics.initial_settling_s` 8, as the lake against a dry
+/// step bank), then 40 s: max |v|, max |η − η0| where deeper than 1 cm, and the run, with every
+/// 10 s window's max |v| printed (session 37: 1.12e-2, 1.25e-2, 1.16e-2, 1.25e-2 m/s, no
+/// growth; surface 4.8 mm). Session 21 measured 3.5e-2 m/s after 8 s and 0.118 after 40 s, the
+/// shoreline creeping outward while it settled; the relaxation of still edge particles
+/// (sessions 32–33) has since held it.
+fn settled_lake_in_a_bowl() -> (f64, f64, Watched) {
+    let (a, h0) = (4.0, 0.4);
+    let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None, r#", "initial_settling_s": 8"#);
+    let mut w = Watched::new(&json, 1);
+    let (mut vmax, mut eta) = (0.0f64, 0.0f64);
+    let mut windows = Vec::new();
+    for k in 1..=4 {
+        let mut window = 0.0f64;
+        w.advance_to_with(10.0 * k as f64, |sim, snap| {
+            for p in snap {
+                window = window.max(p.vx.hypot(p.vy));
+                if p.depth > 0.01 {
+                    eta = eta.max((p.depth + sim.bed_z(p.x, p.y) - h0).abs());
+                }
+            }
+        });
+        vmax = vmax.max(window);
+        windows.push(format!("{window:.2e}"));
+    }
+    println!(
+        "settled lake in a bowl: max |v| by 10 s window {} m/s (bound {:.3e}), max |eta - eta0| {eta:.3e} m; {}",
+        windows.join(", "),
+        0.01 * (G * h0).sqrt(),
+        w.summary()
+    );
+    (vmax, eta, w)
+}
+
+/// Settled, the bowl's lake stays within the unsettled test's bounds: max |v| ≤ 1 % of √(g h0)
+/// (0.0198 m/s) and the surface level to 1 cm.
+#[test]
+fn lake_at_rest_in_a_bowl_with_wet_dry_edges_settled() {
+    let (vmax, eta, _) = settled_lake_in_a_bowl();
+    assert!(vmax <= 0.01 * (G * 0.4f64).sqrt(), "max |v| {vmax}");
+    assert!(eta <= 0.01, "surface off by {eta}");
+}
+
+/// Settled, the bowl's lake's energy does not rise above its running minimum by more than 1 % of
+/// the peak kinetic energy (the frictionless closed cases' bound).
+#[test]
+#[ignore = "reached (session 37): the energy rises 0.93 of the peak kinetic energy above its running minimum \
+            (4.5e-2 J of 4.8e-2 J) while falling 15 times that from start to end: the shoreline's exchange, \
+            the wet/dry-edge imbalance of the unsettled bowl above"]
+fn lake_at_rest_in_a_bowl_with_wet_dry_edges_settled_energy() {
+    let (.., w) = settled_lake_in_a_bowl();
+    assert_energy(&w, "settled lake in a bowl");
 }
 
 /// A seiche on a bank: a closed 100 x 20 m basin whose bed rises across it (z = 0.05 y), a lake
@@ -953,7 +1007,7 @@ fn thacker_sloshing_in_a_paraboloid_2d() {
     let omega = (2.0 * G * h0).sqrt() / a;
     let period = 2.0 * std::f64::consts::PI / omega;
     let surface = |x: f64| h0 - b_amp * omega / G * x - b_amp * b_amp / (2.0 * G);
-    let json = bowl_json(a, h0, 10.0, 0.2, dx, Some(&surface));
+    let json = bowl_json(a, h0, 10.0, 0.2, dx, Some(&surface), "");
     let mut w = Watched::new(&json, 2);
     let (mut u_err, mut v_max) = (0.0f64, 0.0f64);
     let checks = 20;
@@ -1090,7 +1144,7 @@ fn single_cell_wide_channel() {
 
 /// The front in the narrow channel runs at least 80 % of Ritter's distance.
 #[test]
-#[ignore = "reached (session 25): 77 % of Ritter's distance at 5 s (36.97 m vs 42.15 m; 71 %, 35.9 m, when the test was written at d51c2de), 10 cm spacing, 10 across"]
+#[ignore = "reached (session 37): 77 % of Ritter's distance at 5 s (37.01 m vs 42.15 m; 71 %, 35.9 m, when the test was written at d51c2de), 10 cm spacing, 10 across"]
 fn single_cell_wide_channel_front() {
     let (_, _, tip, exact) = single_cell_channel();
     assert!(tip > 20.0 + 0.8 * (exact - 20.0), "front {tip}");
