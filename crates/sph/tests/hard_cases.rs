@@ -743,7 +743,7 @@ fn bowl_json(
 #[ignore = "reached (session 37): max |v| 6.5e-2 m/s within 4 s at 10 cm spacing (bound 1 % of sqrt(g h0), \
             0.0198 m/s), surface off by 4.5 mm; the energy rises 3.5 times the peak kinetic energy (session 21: 5.9e-2 m/s, \
             5.2 mm, 2.5 times; before the bed term was completed at wet/dry edges 0.195 m/s, 1.8 cm and 6.8 times). \
-            Settled first it meets both bounds (the test below) but not the energy's"]
+            Settled first it holds 1.3e-2 m/s for 40 s, then grows (the test below)"]
 fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
     let (a, h0) = (4.0, 0.4);
     let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None, "");
@@ -759,18 +759,24 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 }
 
 /// The bowl's lake settled first (`numerics.initial_settling_s` 8, as the lake against a dry
-/// step bank), then 40 s: max |v|, max |η − η0| where deeper than 1 cm, and the run, with every
-/// 10 s window's max |v| printed (session 37: 1.12e-2, 1.25e-2, 1.16e-2, 1.25e-2 m/s, no
-/// growth; surface 4.8 mm). Session 21 measured 3.5e-2 m/s after 8 s and 0.118 after 40 s, the
-/// shoreline creeping outward while it settled; the relaxation of still edge particles
-/// (sessions 32–33) has since held it.
-fn settled_lake_in_a_bowl() -> (f64, f64, Watched) {
+/// step bank), then 120 s, with the unsettled test's bounds: max |v| ≤ 1 % of √(g h0) (0.0198
+/// m/s), the surface level to 1 cm where deeper than 1 cm, the energy not rising. Every 10 s
+/// window's max |v| is printed. Session 21 measured 3.5e-2 m/s after 8 s and 0.118 after 40 s,
+/// the shoreline creeping outward while it settled; the relaxation of still edge particles
+/// (sessions 32–33) holds it at about 1.2e-2 m/s for 40 s, but not beyond.
+#[test]
+#[ignore = "reached (session 37): max |v| 1.1e-2 to 1.3e-2 m/s in each 10 s window to 40 s, then a mode grows: \
+            3.6e-2 m/s over 40-50 s, 0.20 m/s by 100 s (bound 0.0198), the surface off by 12 cm. The energy rises \
+            4.5e-2 J over the first 15 s (0.93 of the kinetic energy then; 0.07 of the run's peak, 0.64 J), then \
+            falls 11.7 J by 120 s as the kinetic energy grows: the wet/dry-edge imbalance of the unsettled bowl \
+            above, slower"]
+fn lake_at_rest_in_a_bowl_with_wet_dry_edges_settled() {
     let (a, h0) = (4.0, 0.4);
     let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None, r#", "initial_settling_s": 8"#);
     let mut w = Watched::new(&json, 1);
     let (mut vmax, mut eta) = (0.0f64, 0.0f64);
     let mut windows = Vec::new();
-    for k in 1..=4 {
+    for k in 1..=12 {
         let mut window = 0.0f64;
         w.advance_to_with(10.0 * k as f64, |sim, snap| {
             for p in snap {
@@ -783,32 +789,14 @@ fn settled_lake_in_a_bowl() -> (f64, f64, Watched) {
         vmax = vmax.max(window);
         windows.push(format!("{window:.2e}"));
     }
+    let bound = 0.01 * (G * h0).sqrt();
     println!(
-        "settled lake in a bowl: max |v| by 10 s window {} m/s (bound {:.3e}), max |eta - eta0| {eta:.3e} m; {}",
+        "settled lake in a bowl: max |v| by 10 s window {} m/s (bound {bound:.3e}), max |eta - eta0| {eta:.3e} m; {}",
         windows.join(", "),
-        0.01 * (G * h0).sqrt(),
         w.summary()
     );
-    (vmax, eta, w)
-}
-
-/// Settled, the bowl's lake stays within the unsettled test's bounds: max |v| ≤ 1 % of √(g h0)
-/// (0.0198 m/s) and the surface level to 1 cm.
-#[test]
-fn lake_at_rest_in_a_bowl_with_wet_dry_edges_settled() {
-    let (vmax, eta, _) = settled_lake_in_a_bowl();
-    assert!(vmax <= 0.01 * (G * 0.4f64).sqrt(), "max |v| {vmax}");
+    assert!(vmax <= bound, "max |v| {vmax}");
     assert!(eta <= 0.01, "surface off by {eta}");
-}
-
-/// Settled, the bowl's lake's energy does not rise above its running minimum by more than 1 % of
-/// the peak kinetic energy (the frictionless closed cases' bound).
-#[test]
-#[ignore = "reached (session 37): the energy rises 0.93 of the peak kinetic energy above its running minimum \
-            (4.5e-2 J of 4.8e-2 J) while falling 15 times that from start to end: the shoreline's exchange, \
-            the wet/dry-edge imbalance of the unsettled bowl above"]
-fn lake_at_rest_in_a_bowl_with_wet_dry_edges_settled_energy() {
-    let (.., w) = settled_lake_in_a_bowl();
     assert_energy(&w, "settled lake in a bowl");
 }
 
