@@ -276,12 +276,15 @@ fn level_edge_fills_and_drains_a_basin_in_2d_with_the_cubic_spline() {
 }
 
 /// And the level next to the edge within 5 cm, as with the Wendland kernel. Reached: 5.9 cm
-/// (session 37), 4.4 cm at cf19bea, 6.2 cm when the force pass's sums were merely reassociated
+/// since 02743f4 (session 29's density warm start, which changed no physics: which particles
+/// take a second Newton sum, so the densities' last digits), 4.4 cm from cf19bea to it (found
+/// by bisection, session 37), 6.2 cm when the force pass's sums were merely reassociated
 /// (session 26: `(a + b) x` as `a x + b x`, the same pairs and terms) and 6.0 cm in session 19:
 /// the largest departure, as the stage falls, is a churn that the round-off decides.
 #[test]
-#[ignore = "reached (session 37): next to the edge 5.9 cm (bound 5 cm); 4.4 cm at cf19bea, 6.2 cm there with \
-            the force's sums reassociated: a churn as the stage falls that the round-off decides"]
+#[ignore = "reached (session 37): next to the edge 5.9 cm (bound 5 cm) since 02743f4's density warm start, \
+            4.4 cm before it, 6.2 cm there with the force's sums reassociated: a churn as the stage falls \
+            that the round-off decides"]
 fn level_edge_fills_and_drains_a_basin_in_2d_with_the_cubic_spline_next_to_the_edge() {
     let near = basin_in_2d(CUBIC_BASIN);
     assert!(near < 0.05, "level next to the edge off by {near} m");
