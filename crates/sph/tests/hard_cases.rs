@@ -672,8 +672,9 @@ fn settled_lake_on_a_bank(slope: f64) -> f64 {
             the bank and the energy rising. Other rates on the 20 % bank are worse: 0 (no relaxation) 0.97 m/s, \
             2 c/h 0.61, 8 c/h 1.13, 16 c/h 3.5 m/s. Session 35: the mode grows at 0.07 /s at CFL 0.2 and 0.4 alike; \
             the completion given its reaction 2.3 m/s by 280 s (a mode at the end wall growing from 90 s); the \
-            relaxation made a pair damping only moves the mode (0.05 /s at CFL 0.2). The capped completion is a \
-            difference-form force, not the gradient of an energy; see BENCHMARKS.md sessions 34 and 35"]
+            relaxation made a pair damping only moves the mode (0.05 /s at CFL 0.2). No particle's rise is capped \
+            at its depth here (session 37): the completion, a force no neighbour feels back, is not the gradient \
+            of an energy; see BENCHMARKS.md sessions 34, 35 and 37"]
 fn lake_at_rest_on_a_steep_bank_with_a_shoreline() {
     let vmax = settled_lake_on_a_bank(0.2);
     assert!(vmax <= 1e-3, "max |v| {vmax}");
