@@ -763,8 +763,9 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 /// step bank), then 120 s, with the unsettled test's bounds: max |v| ≤ 1 % of √(g h0) (0.0198
 /// m/s), the surface level to 1 cm where deeper than 1 cm, the energy not rising. Every 10 s
 /// window's max |v| is printed. Session 21 measured 3.5e-2 m/s after 8 s and 0.118 after 40 s,
-/// the shoreline creeping outward while it settled; the relaxation of still edge particles
-/// (sessions 32–33) holds it at about 1.2e-2 m/s for 40 s, but not beyond.
+/// the shoreline creeping outward while it settled; this build holds it at about 1.2e-2 m/s for
+/// 40 s (likely the relaxation of still edge particles, sessions 32–33; not bisected), but not
+/// beyond.
 #[test]
 #[ignore = "reached (session 37): max |v| 1.1e-2 to 1.3e-2 m/s in each 10 s window to 40 s, then a mode grows: \
             3.6e-2 m/s over 40-50 s, 0.20 m/s by 100 s (bound 0.0198), the surface off by 12 cm. The energy rises \
