@@ -32,6 +32,16 @@ fn finite(path: &str, v: f64) -> Check {
     }
 }
 
+/// v finite and within [lo, hi]; `why` (empty, or " (...)") follows the range in the message.
+fn within(path: &str, v: f64, (lo, hi): (f64, f64), why: &str) -> Check {
+    finite(path, v)?;
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        fail(path, format!("must be in [{lo}, {hi}]{why}, found {v}"))
+    }
+}
+
 fn positive(path: &str, v: f64) -> Check {
     finite(path, v)?;
     if v > 0.0 {
@@ -579,30 +589,18 @@ fn numerics(n: &Numerics) -> Check {
         }
     }
     if let Some(r) = n.smoothing_ratio {
-        finite("numerics.smoothing_ratio", r)?;
-        let (lo, hi) = SMOOTHING_RATIO_RANGE;
-        if !(lo..=hi).contains(&r) {
-            return fail(
-                "numerics.smoothing_ratio",
-                format!("must be in [{lo}, {hi}], found {r}"),
-            );
-        }
+        within("numerics.smoothing_ratio", r, SMOOTHING_RATIO_RANGE, "")?;
     }
     if let Some(d) = n.min_friction_depth_m {
         positive("numerics.min_friction_depth_m", d)?;
     }
     if let Some(c) = n.lattice_shear_stiffness {
-        finite("numerics.lattice_shear_stiffness", c)?;
-        let (lo, hi) = LATTICE_SHEAR_STIFFNESS_RANGE;
-        if !(lo..=hi).contains(&c) {
-            return fail(
-                "numerics.lattice_shear_stiffness",
-                format!(
-                    "must be in [{lo}, {hi}] (above about 0.6 the explicit step is unstable at the \
-                     default CFL), found {c}"
-                ),
-            );
-        }
+        within(
+            "numerics.lattice_shear_stiffness",
+            c,
+            LATTICE_SHEAR_STIFFNESS_RANGE,
+            " (above about 0.6 the explicit step is unstable at the default CFL)",
+        )?;
     }
     if let Some(steady) = &n.stop_when_steady {
         positive("numerics.stop_when_steady.tolerance", steady.tolerance)?;

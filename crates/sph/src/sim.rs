@@ -1587,10 +1587,6 @@ impl Simulation {
         let lists = &self.lists;
         let kernel = self.kernel;
         let (sources, mirrors) = (&self.ghost_source[..], &self.ghost_mirror[..]);
-        let turn = |k: usize, [x, y]: [f64; 2]| {
-            let m = &mirrors[k].m;
-            [m[0] * x + m[1] * y, m[2] * x + m[3] * y]
-        };
         for v in [&mut self.stiffness_moment, &mut self.stiffness_q] {
             v.clear();
             v.resize(total, [0.0; 2]);
@@ -1612,7 +1608,9 @@ impl Simulation {
                 });
                 *out = [mx * at.inv_h(), my * at.inv_h()];
             });
-        mirror_to_ghosts(&mut self.stiffness_moment, n, sources, |k, m| turn(k, *m));
+        mirror_to_ghosts(&mut self.stiffness_moment, n, sources, |k, m| {
+            mirrors[k].turn(*m)
+        });
         // curl M_i = Σ_j V_j (M_j − M_i) × ∇W_ij(h_i), then the weight 2 c (g / 2ρ*) m ρ curl.
         let moment = &self.stiffness_moment[..];
         self.stiffness_curl[..n]
@@ -1628,13 +1626,9 @@ impl Simulation {
                 });
                 *out = curl;
             });
-        {
-            let (fluid, ghosts) = self.stiffness_curl.split_at_mut(n);
-            for (k, g) in ghosts[..sources.len()].iter_mut().enumerate() {
-                let m = &mirrors[k].m;
-                *g = (m[0] * m[3] - m[1] * m[2]) * fluid[sources[k] as usize];
-            }
-        }
+        mirror_to_ghosts(&mut self.stiffness_curl, n, sources, |k, c| {
+            mirrors[k].orientation() * c
+        });
         let coefficient =
             self.params.shear_stiffness * GRAVITY / (2.0 * self.params.density_per_depth);
         self.stiffness_energy_j = (0..n)
@@ -1675,7 +1669,9 @@ impl Simulation {
                 });
                 *out = [qx, qy];
             });
-        mirror_to_ghosts(&mut self.stiffness_q, n, sources, |k, q| turn(k, *q));
+        mirror_to_ghosts(&mut self.stiffness_q, n, sources, |k, q| {
+            mirrors[k].turn(*q)
+        });
     }
 
     /// Accelerations: the symmetric internal force t with stabilisation, and the bed.

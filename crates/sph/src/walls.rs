@@ -111,6 +111,22 @@ impl Mirror {
         (self.v[0] * x + self.v[1] * y, self.v[2] * x + self.v[3] * y)
     }
 
+    /// A displacement of positions (x, y), such as a kernel's first moment, seen from the
+    /// mirror: M (x, y), without the translation.
+    #[inline]
+    pub fn turn(&self, [x, y]: [f64; 2]) -> [f64; 2] {
+        let m = &self.m;
+        [m[0] * x + m[1] * y, m[2] * x + m[3] * y]
+    }
+
+    /// det M: −1 for a reflection (one wall), +1 for two (a corner). A curl seen from the
+    /// mirror is the source's times this.
+    #[inline]
+    pub fn orientation(&self) -> f64 {
+        let m = &self.m;
+        m[0] * m[3] - m[1] * m[2]
+    }
+
     /// A traceless symmetric tensor [[a, b], [b, −a]] of positions (a spin-2 quantity such as
     /// the shear correction's D) seen from the mirror: M D Mᵀ.
     #[inline]
