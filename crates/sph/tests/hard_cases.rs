@@ -573,17 +573,33 @@ fn thin_sheet_no_particle_reverses_at_the_inflow() {
 
 /// The largest speed and surface deviation of a lake that should stay at rest, every step.
 fn lake_watch(json: &str, t_end: f64, level: f64, wet_depth_m: f64) -> (f64, f64, Watched) {
+    let (vmax, eta, w) = lake_watch_by_window(json, &[t_end], level, wet_depth_m);
+    (vmax[0], eta, w)
+}
+
+/// As [`lake_watch`], run to each of `window_ends` in turn: max |v| over each window.
+fn lake_watch_by_window(
+    json: &str,
+    window_ends: &[f64],
+    level: f64,
+    wet_depth_m: f64,
+) -> (Vec<f64>, f64, Watched) {
     let mut w = Watched::new(json, 1);
-    let (mut vmax, mut eta) = (0.0f64, 0.0f64);
-    w.advance_to_with(t_end, |sim, snap| {
-        for p in snap {
-            vmax = vmax.max(p.vx.hypot(p.vy));
-            if p.depth > wet_depth_m {
-                eta = eta.max((p.depth + sim.bed_z(p.x, p.y) - level).abs());
+    let mut eta = 0.0f64;
+    let mut windows = Vec::new();
+    for &t_end in window_ends {
+        let mut vmax = 0.0f64;
+        w.advance_to_with(t_end, |sim, snap| {
+            for p in snap {
+                vmax = vmax.max(p.vx.hypot(p.vy));
+                if p.depth > wet_depth_m {
+                    eta = eta.max((p.depth + sim.bed_z(p.x, p.y) - level).abs());
+                }
             }
-        }
-    });
-    (vmax, eta, w)
+        });
+        windows.push(vmax);
+    }
+    (windows, eta, w)
 }
 
 /// A lake against a step bank: the water (level 0.4 m) stands at the foot of a 0.5 m step whose
@@ -775,23 +791,11 @@ fn lake_at_rest_in_a_bowl_with_wet_dry_edges() {
 fn lake_at_rest_in_a_bowl_with_wet_dry_edges_settled() {
     let (a, h0) = (4.0, 0.4);
     let json = bowl_json(a, h0, 5.0, 0.1, 0.1, None, r#", "initial_settling_s": 8"#);
-    let mut w = Watched::new(&json, 1);
-    let (mut vmax, mut eta) = (0.0f64, 0.0f64);
-    let mut windows = Vec::new();
-    for k in 1..=12 {
-        let mut window = 0.0f64;
-        w.advance_to_with(10.0 * k as f64, |sim, snap| {
-            for p in snap {
-                window = window.max(p.vx.hypot(p.vy));
-                if p.depth > 0.01 {
-                    eta = eta.max((p.depth + sim.bed_z(p.x, p.y) - h0).abs());
-                }
-            }
-        });
-        vmax = vmax.max(window);
-        windows.push(format!("{window:.2e}"));
-    }
+    let ends: Vec<f64> = (1..=12).map(|k| 10.0 * k as f64).collect();
+    let (windows, eta, w) = lake_watch_by_window(&json, &ends, h0, 0.01);
+    let vmax = windows.iter().copied().fold(0.0, f64::max);
     let bound = 0.01 * (G * h0).sqrt();
+    let windows: Vec<String> = windows.iter().map(|v| format!("{v:.2e}")).collect();
     println!(
         "settled lake in a bowl: max |v| by 10 s window {} m/s (bound {bound:.3e}), max |eta - eta0| {eta:.3e} m; {}",
         windows.join(", "),

@@ -73,6 +73,11 @@ fn lake_at_rest_over_a_bump_2d_grid() {
     assert!(vmax <= 1e-3, "max |v| {vmax}");
 }
 
+/// LeVeque's steep bump, 0.8 exp(−5(x−0.9)² − 50(y−0.5)²), as a grid DEM.
+fn steep_bump_terrain() -> String {
+    grid_terrain(|x, y| 0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp())
+}
+
 /// The steep bump of LeVeque's test, 0.8 exp(−5(x−0.9)² − 50(y−0.5)²): its 0.1 m cross-width
 /// is only 5 particle spacings at 2 cm, and the SPH depth's O(h²) smoothing error shows.
 /// Figures in BENCHMARKS.md (the closed-domain solver's accuracy table, and sessions 35 and 36).
@@ -83,9 +88,7 @@ fn lake_at_rest_over_a_bump_2d_grid() {
             the bed rises across a kernel by less than about 0.6 of the depth. The mode is the lattice's Nyquist shear across the \
             ridge; numerics.lattice_shear_stiffness 0.5 holds the settled lake (the test below; BENCHMARKS.md, sessions 35 and 36)"]
 fn lake_at_rest_over_the_steep_bump_2d_grid() {
-    let terrain = grid_terrain(|x, y| {
-        0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp()
-    });
+    let terrain = steep_bump_terrain();
     let (vmax, eta) = lake_2d(&terrain, 0.01, 2.0);
     println!("lake over steep bump 2D: max |v| = {vmax:.3e} m/s, max |eta - eta0| = {eta:.3e} m");
     assert!(vmax <= 1e-3, "max |v| {vmax}");
@@ -97,9 +100,7 @@ fn lake_at_rest_over_the_steep_bump_2d_grid() {
 /// grows from about 42 s (BENCHMARKS.md, session 36).
 #[test]
 fn lake_at_rest_over_the_steep_bump_2d_grid_settled_with_the_lattice_shear_stiffness() {
-    let terrain = grid_terrain(|x, y| {
-        0.8 * (-5.0 * (x - 0.9f64).powi(2) - 50.0 * (y - 0.5f64).powi(2)).exp()
-    });
+    let terrain = steep_bump_terrain();
     let json = format!(
         r#"{{ "version": 1, "dimensions": 2, "duration_s": 1, "terrain": {terrain}, "manning": 0,
         "initial_water": [ {{ "box": [0, 0, 2, 1], "level": 1.0 }} ],
