@@ -9,6 +9,7 @@
 //! M1 run (BENCHMARKS.md, session 16).
 
 use floodsph_scenario::KernelShape;
+use wide::f64x4;
 
 /// Kernel of dimension `dim` (1 or 2).
 #[derive(Debug, Clone, Copy)]
@@ -309,6 +310,37 @@ pub fn gradient_factor_of<const SHAPE: u8>(inv_h: f64, dw_norm: f64, r: f64, inv
         Shape::Wendland2d => {
             let t = (1.0 - 0.5 * q).max(0.0);
             -5.0 * q * t * t * t
+        }
+    };
+    dw_norm * f * inv_r
+}
+
+/// [`gradient_factor_of`] on four pairs at once, lane by lane the same operations in the same
+/// order (so the same bits; a lane's select is the scalar's branch).
+#[inline(always)]
+pub fn gradient_factor_lanes<const SHAPE: u8>(
+    inv_h: f64x4,
+    dw_norm: f64x4,
+    r: f64x4,
+    inv_r: f64x4,
+) -> f64x4 {
+    let q = r * inv_h;
+    let zero = f64x4::ZERO;
+    let positive = |t: f64x4| t.simd_gt(zero).select(t, zero);
+    let f = match Shape::of_code(SHAPE) {
+        Shape::CubicSpline => {
+            let t = positive(f64x4::splat(2.0) - q);
+            let inner = q * (f64x4::splat(2.25) * q - f64x4::splat(3.0));
+            let outer = f64x4::splat(-0.75) * t * t;
+            q.simd_le(f64x4::ONE).select(inner, outer)
+        }
+        Shape::Wendland1d => {
+            let t = positive(f64x4::ONE - f64x4::HALF * q);
+            f64x4::splat(-3.0) * q * t * t
+        }
+        Shape::Wendland2d => {
+            let t = positive(f64x4::ONE - f64x4::HALF * q);
+            f64x4::splat(-5.0) * q * t * t * t
         }
     };
     dw_norm * f * inv_r

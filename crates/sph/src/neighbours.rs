@@ -379,6 +379,20 @@ impl ListBlock {
         &self.list[a..a + self.len[k] as usize]
     }
 
+    /// Particle k's list, to edit in place (with [`Self::set_len`] to shorten it).
+    #[inline]
+    pub fn entries_mut(&mut self, k: usize) -> &mut [u32] {
+        let a = self.start[k] as usize;
+        &mut self.list[a..a + self.len[k] as usize]
+    }
+
+    /// Keep the first `len` entries of particle k's list (at most its length).
+    #[inline]
+    pub fn set_len(&mut self, k: usize, len: usize) {
+        debug_assert!(len <= self.len[k] as usize);
+        self.len[k] = len as u32;
+    }
+
     /// Keep only the entries of particle k's list for which `keep` holds (order kept). Every
     /// entry is written back and the write position advances only for those kept: no branch.
     #[inline]

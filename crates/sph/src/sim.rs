@@ -11,7 +11,7 @@
 use crate::bed::{BedSample, BedSurface};
 use crate::boundaries::{OpenBoundaries, PointState};
 use crate::kernel::{
-    gradient_factor_of, unit_w_of, Kernel, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D,
+    gradient_factor_lanes, unit_w_of, Kernel, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D,
 };
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, SupportCover, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
@@ -19,6 +19,10 @@ use floodsph_results::PassWall;
 use floodsph_scenario::{KernelShape, ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
 use std::time::Instant;
+use wide::f64x4;
+
+/// Pairs per lane group of the force pass (f64x4).
+const LANES: usize = 4;
 
 pub const GRAVITY: f64 = 9.81;
 pub const WATER_DENSITY: f64 = 1000.0;
@@ -1380,67 +1384,22 @@ impl Simulation {
         let kernel = self.kernel;
         let one_d = self.params.dim == 1;
         let points = &self.pair_points[..];
-        self.velocity_gradient[..n]
-            .par_chunks_mut(CHUNK)
-            .zip(self.lists.blocks.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, (grads, block))| {
-                for (k, grad) in grads.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    let pi = &points[i];
-                    let hi = pi.h;
-                    let at = kernel.at(hi);
-                    let (xi, yi, ui, vi) = (pi.x, pi.y, pi.ux, pi.uy);
-                    let mut b = [0.0; 4];
-                    let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
-                    block.retain(k, |j| {
-                        let pj = &points[j as usize];
-                        let (dx, dy) = (xi - pj.x, yi - pj.y);
-                        let r2 = dx * dx + dy * dy;
-                        let r = r2.sqrt();
-                        if r == 0.0 {
-                            return false;
-                        }
-                        if r < 2.0 * hi {
-                            let f = at.dw_dr_over_r(r, 1.0 / r);
-                            let (wx, wy) = (f * dx, f * dy);
-                            let v = pj.volume;
-                            b[0] -= v * wx * dx;
-                            b[1] -= v * wx * dy;
-                            b[2] -= v * wy * dx;
-                            b[3] -= v * wy * dy;
-                            let (du, dv) = (pj.ux - ui, pj.uy - vi);
-                            gu[0] += v * du * wx;
-                            gu[1] += v * du * wy;
-                            gv[0] += v * dv * wx;
-                            gv[1] += v * dv * wy;
-                            true
-                        } else {
-                            r < 2.0 * pj.h
-                        }
-                    });
-                    *grad = if one_d {
-                        if b[0].abs() > 1e-12 {
-                            [gu[0] / b[0], 0.0, 0.0, 0.0]
-                        } else {
-                            [gu[0], 0.0, 0.0, 0.0]
-                        }
-                    } else {
-                        let det = b[0] * b[3] - b[1] * b[2];
-                        if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
-                            // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
-                            let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
-                            let solve = |g: [f64; 2]| {
-                                [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]]
-                            };
-                            let (su, sv) = (solve(gu), solve(gv));
-                            [su[0], su[1], sv[0], sv[1]]
-                        } else {
-                            [gu[0], gu[1], gv[0], gv[1]]
-                        }
-                    };
-                }
-            });
+        let gradients = &mut self.velocity_gradient[..n];
+        match kernel.shape() {
+            Shape::CubicSpline => velocity_gradients::<CUBIC_SPLINE>(
+                points,
+                kernel,
+                one_d,
+                gradients,
+                &mut self.lists,
+            ),
+            Shape::Wendland1d => {
+                velocity_gradients::<WENDLAND_1D>(points, kernel, one_d, gradients, &mut self.lists)
+            }
+            Shape::Wendland2d => {
+                velocity_gradients::<WENDLAND_2D>(points, kernel, one_d, gradients, &mut self.lists)
+            }
+        }
         self.lists_pruned = true;
         // Only the mirrored ghosts: reservoir and outfall points after them keep a zero gradient.
         let mirrors = &self.ghost_mirror;
@@ -1831,17 +1790,100 @@ pub(crate) const SHEAR_CORRECTION: f64 = 0.096;
 /// 0.045 gave L1/h_l 2.5e-3 and 0.02 1.8e-3 (BENCHMARKS.md, session 28).
 pub(crate) const SHEAR_SATURATION: f64 = 0.02;
 
-/// a clamped to [lo, hi] (lo <= hi), as `a.max(lo).min(hi)` for a not NaN: plain comparisons,
-/// one `maxsd` and one `minsd`, where `f64::max` and `f64::min` add a NaN fix-up of four
-/// instructions each (x86-64).
-#[inline(always)]
-fn between(a: f64, lo: f64, hi: f64) -> f64 {
-    let a = if a < lo { lo } else { a };
-    if a > hi {
-        hi
-    } else {
-        a
-    }
+/// The sweep of [`Simulation::compute_velocity_gradients`] for a kernel shape fixed at compile
+/// time, four pairs at a time: each lane the scalar pair's operations in the same order, and
+/// the sums over the lanes in list order (a pair outside h_i's support adds +0, which leaves
+/// a sum that started at +0 as it is), so the bits are those of one pair at a time.
+fn velocity_gradients<const SHAPE: u8>(
+    points: &[PairPoint],
+    kernel: Kernel,
+    one_d: bool,
+    gradients: &mut [[f64; 4]],
+    lists: &mut NeighbourLists,
+) {
+    gradients
+        .par_chunks_mut(CHUNK)
+        .zip(lists.blocks.par_iter_mut())
+        .enumerate()
+        .for_each(|(c, (grads, block))| {
+            for (k, grad) in grads.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let pi = &points[i];
+                let at = kernel.at(pi.h);
+                let splat = f64x4::splat;
+                let (zero, two) = (f64x4::ZERO, splat(2.0));
+                let (xi, yi, ui, vi) = (splat(pi.x), splat(pi.y), splat(pi.ux), splat(pi.uy));
+                let (two_hi, inv_hi, dw_norm_i) =
+                    (splat(2.0 * pi.h), splat(at.inv_h()), splat(at.dw_norm()));
+                let mut b = [0.0; 4];
+                let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
+                let list = block.entries_mut(k);
+                let count = list.len();
+                let mut kept = 0;
+                for base in (0..count).step_by(LANES) {
+                    let lanes = (count - base).min(LANES);
+                    let js: [u32; LANES] = std::array::from_fn(|l| list[base + l.min(lanes - 1)]);
+                    let nb = js.map(|j| &points[j as usize]);
+                    let gather = |field: fn(&PairPoint) -> f64| f64x4::from_array(nb.map(field));
+                    let (dx, dy) = (xi - gather(|p| p.x), yi - gather(|p| p.y));
+                    let r = (dx * dx + dy * dy).sqrt();
+                    let inv_r = f64x4::ONE / r;
+                    let apart = r.simd_ne(zero);
+                    let inside = apart & r.simd_lt(two_hi);
+                    // The pairs the force pass uses: 0 < r < 2 max(h_i, h_j).
+                    let keep = (inside | (apart & r.simd_lt(two * gather(|p| p.h)))).to_bitmask();
+                    let f = gradient_factor_lanes::<SHAPE>(inv_hi, dw_norm_i, r, inv_r);
+                    let (wx, wy) = (f * dx, f * dy);
+                    let v = gather(|p| p.volume);
+                    let (du, dv) = (gather(|p| p.ux) - ui, gather(|p| p.uy) - vi);
+                    let terms = [
+                        v * wx * dx,
+                        v * wx * dy,
+                        v * wy * dx,
+                        v * wy * dy,
+                        v * du * wx,
+                        v * du * wy,
+                        v * dv * wx,
+                        v * dv * wy,
+                    ]
+                    .map(|t| inside.select(t, zero).to_array());
+                    for (l, &j) in js[..lanes].iter().enumerate() {
+                        b[0] -= terms[0][l];
+                        b[1] -= terms[1][l];
+                        b[2] -= terms[2][l];
+                        b[3] -= terms[3][l];
+                        gu[0] += terms[4][l];
+                        gu[1] += terms[5][l];
+                        gv[0] += terms[6][l];
+                        gv[1] += terms[7][l];
+                        // In place, order kept: an entry is written at or before its own slot.
+                        list[kept] = j;
+                        kept += (keep >> l) as usize & 1;
+                    }
+                }
+                block.set_len(k, kept);
+                *grad = if one_d {
+                    if b[0].abs() > 1e-12 {
+                        [gu[0] / b[0], 0.0, 0.0, 0.0]
+                    } else {
+                        [gu[0], 0.0, 0.0, 0.0]
+                    }
+                } else {
+                    let det = b[0] * b[3] - b[1] * b[2];
+                    if det.abs() > 1e-6 * (b[0] * b[0] + b[3] * b[3]).max(1e-300) {
+                        // g_raw = B ∇u  =>  ∇u = B⁻¹ g_raw.
+                        let inv = [b[3] / det, -b[1] / det, -b[2] / det, b[0] / det];
+                        let solve = |g: [f64; 2]| {
+                            [inv[0] * g[0] + inv[1] * g[1], inv[2] * g[0] + inv[3] * g[1]]
+                        };
+                        let (su, sv) = (solve(gu), solve(gv));
+                        [su[0], su[1], sv[0], sv[1]]
+                    } else {
+                        [gu[0], gu[1], gv[0], gv[1]]
+                    }
+                };
+            }
+        });
 }
 
 /// What the density pass reads (see [`Simulation::compute_density`]); `slope` is empty on a
@@ -2057,176 +2099,160 @@ impl ForceInputs<'_> {
         let gi = grad[i];
         let list = lists.of(i);
         let count = list.len();
-        scratch.resize(count);
+        scratch.resize(count.next_multiple_of(LANES));
         let ForcePairs {
             dx: pair_dx,
             dy: pair_dy,
             distance,
             inv_distance,
-            stabilisation,
-            denominator,
+            factor_i,
+            factor_j,
         } = scratch;
-        let (pair_dx, pair_dy) = (&mut pair_dx[..count], &mut pair_dy[..count]);
-        let (distance, inv_distance) = (&mut distance[..count], &mut inv_distance[..count]);
-        let (stabilisation, denominator) = (&mut stabilisation[..count], &mut denominator[..count]);
-        // Sweep 1: offsets, r², and the stabilisation's numerator (MUSCL) or whole term.
-        for (k, &j) in list.iter().enumerate() {
-            let j = j as usize;
-            let nb = &points[j];
-            let (dx, dy) = (xi - nb.x, yi - nb.y);
-            let r2 = dx * dx + dy * dy;
-            let hj = nb.h;
-            let (du, dv) = (ui - nb.ux, vi - nb.uy);
-            // (Not `f64::max`: its NaN handling cost four instructions more per pair.)
-            let signal = if ci > nb.signal_speed {
-                ci
-            } else {
-                nb.signal_speed
-            };
-            let mean_density = 0.5 * (rho_i + nb.density);
-            let eta = 0.1 * 0.5 * (hi + hj);
-            if MUSCL {
-                // δ (1 − φ), φ = (clamp(r_i, 0, 1) + clamp(r_j, 0, 1)) / 2 with
-                // r = (∇u · x_ij) / δ. δ clamp(a / δ, 0, 1) is a clamped between
-                // 0 and δ: the same limiter without a division.
-                let limit = |di: [f64; 2], dj: [f64; 2], delta: f64| -> f64 {
-                    if delta.abs() < 1e-12 {
-                        return 0.0;
-                    }
-                    let (lo, hi) = if delta > 0.0 {
-                        (0.0, delta)
-                    } else {
-                        (delta, 0.0)
-                    };
-                    let ai = di[0] * dx + di[1] * dy;
-                    let aj = dj[0] * dx + dj[1] * dy;
-                    delta - 0.5 * (between(ai, lo, hi) + between(aj, lo, hi))
-                };
-                let gj = grad[j];
-                let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
-                let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
-                stabilisation[k] = -signal * (su * dx + sv * dy);
-                // Kept apart from r² until sweep 2 takes the root.
-                denominator[k] = r2 + eta * eta;
-                inv_distance[k] = mean_density;
-            } else {
-                let approach = du * dx + dv * dy;
-                stabilisation[k] = if approach < 0.0 {
-                    let mu = 0.5 * (hi + hj) * approach / (r2 + eta * eta);
-                    -ARTIFICIAL_VISCOSITY * signal * mu / mean_density
-                } else {
-                    0.0
-                };
-            }
-            pair_dx[k] = dx;
-            pair_dy[k] = dy;
-            distance[k] = r2;
-        }
-        // Sweep 2: every square root and division, pair-independent.
-        if MUSCL {
-            for (((r, inv_r), term), den) in distance
-                .iter_mut()
-                .zip(inv_distance.iter_mut())
-                .zip(stabilisation.iter_mut())
-                .zip(denominator.iter())
-            {
-                let mean_density = *inv_r;
-                *r = r.sqrt();
-                *inv_r = 1.0 / *r;
-                *term /= mean_density * den.sqrt();
-            }
-        } else {
-            for (r, inv_r) in distance.iter_mut().zip(inv_distance.iter_mut()) {
-                *r = r.sqrt();
-                *inv_r = 1.0 / *r;
-            }
-        }
-        // Sweep 3: the sums.
         let (mut tx, mut ty, mut dr) = (0.0, 0.0, 0.0);
         let (mut bx, mut by) = (0.0, 0.0);
         let (mut mx, mut my) = (0.0, 0.0);
-        let shear_on = !self.shear.is_empty();
-        let (mut cx, mut cy) = (0.0, 0.0);
-        let stiff_on = !self.stiffness.is_empty();
-        let (mut kx, mut ky) = (0.0, 0.0);
-        let (qi, w_norm_i, v_i) = if stiff_on {
-            (self.stiffness[i], at_i.dw_norm() / at_i.inv_h(), me.volume)
-        } else {
-            ([0.0; 2], 0.0, 0.0)
-        };
-        for (k, &j) in list.iter().enumerate() {
-            let nb = &points[j as usize];
-            let r = distance[k];
-            let hj = nb.h;
-            // The gradient pass pruned the MUSCL lists to these pairs already.
-            if !MUSCL && (r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj)) {
-                continue;
-            }
-            let (dx, dy) = (pair_dx[k], pair_dy[k]);
-            let inv_r = inv_distance[k];
-            let fi = gradient_factor_of::<SHAPE>(at_i.inv_h(), at_i.dw_norm(), r, inv_r);
-            let fj = gradient_factor_of::<SHAPE>(nb.inv_h, nb.dw_norm, r, inv_r);
-            let (du, dv) = (ui - nb.ux, vi - nb.uy);
-            let pi_ij = stabilisation[k];
-            let mj = nb.mass;
+        let splat = f64x4::splat;
+        let (zero, half) = (f64x4::ZERO, f64x4::HALF);
+        let (xi4, yi4, ui4, vi4) = (splat(xi), splat(yi), splat(ui), splat(vi));
+        let (hi4, ci4, rho_i4, bi4) = (splat(hi), splat(ci), splat(rho_i), splat(bi));
+        let (mi4, inv_mi4, p_own4, half_g4) =
+            (splat(mi), splat(inv_mi), splat(p_own), splat(half_g));
+        let (inv_hi4, dw_norm_i4) = (splat(at_i.inv_h()), splat(at_i.dw_norm()));
+        // Four pairs at a time, each lane the scalar pair's operations in the same order; the
+        // sums then take the lanes in list order, so the bits are those of one pair at a time.
+        // The last group repeats the last neighbour in its spare lanes, which are not summed.
+        for base in (0..count).step_by(LANES) {
+            let lanes = (count - base).min(LANES);
+            let js: [usize; LANES] =
+                std::array::from_fn(|l| list[base + l.min(lanes - 1)] as usize);
+            let nb = js.map(|j| &points[j]);
+            let gather = |field: fn(&PairPoint) -> f64| f64x4::from_array(nb.map(field));
+            let (dx, dy) = (xi4 - gather(|p| p.x), yi4 - gather(|p| p.y));
+            let r2 = dx * dx + dy * dy;
+            let hj = gather(|p| p.h);
+            let (du, dv) = (ui4 - gather(|p| p.ux), vi4 - gather(|p| p.uy));
+            let sj = gather(|p| p.signal_speed);
+            let signal = ci4.simd_gt(sj).select(ci4, sj);
+            let mean_density = half * (rho_i4 + gather(|p| p.density));
+            let eta = splat(0.1 * 0.5) * (hi4 + hj);
+            let r = r2.sqrt();
+            let inv_r = f64x4::ONE / r;
+            let pi_ij = if MUSCL {
+                // δ (1 − φ), φ = (clamp(r_i, 0, 1) + clamp(r_j, 0, 1)) / 2 with
+                // r = (∇u · x_ij) / δ. δ clamp(a / δ, 0, 1) is a clamped between
+                // 0 and δ: the same limiter without a division.
+                let gj: [f64x4; 4] =
+                    std::array::from_fn(|c| f64x4::from_array(js.map(|j| grad[j][c])));
+                let limit = |di: [f64; 2], dj: [f64x4; 2], delta: f64x4| -> f64x4 {
+                    let positive = delta.simd_gt(zero);
+                    let (lo, hi) = (positive.select(zero, delta), positive.select(delta, zero));
+                    let ai = splat(di[0]) * dx + splat(di[1]) * dy;
+                    let aj = dj[0] * dx + dj[1] * dy;
+                    let between = |a: f64x4| {
+                        let a = a.simd_lt(lo).select(lo, a);
+                        a.simd_gt(hi).select(hi, a)
+                    };
+                    let limited = delta - half * (between(ai) + between(aj));
+                    delta.abs().simd_lt(splat(1e-12)).select(zero, limited)
+                };
+                let su = limit([gi[0], gi[1]], [gj[0], gj[1]], du);
+                let sv = limit([gi[2], gi[3]], [gj[2], gj[3]], dv);
+                let numerator = -signal * (su * dx + sv * dy);
+                numerator / (mean_density * (r2 + eta * eta).sqrt())
+            } else {
+                let approach = du * dx + dv * dy;
+                let mu = half * (hi4 + hj) * approach / (r2 + eta * eta);
+                let viscous = splat(-ARTIFICIAL_VISCOSITY) * signal * mu / mean_density;
+                approach.simd_lt(zero).select(viscous, zero)
+            };
+            let fi = gradient_factor_lanes::<SHAPE>(inv_hi4, dw_norm_i4, r, inv_r);
+            let fj = gradient_factor_lanes::<SHAPE>(
+                gather(|p| p.inv_h),
+                gather(|p| p.dw_norm),
+                r,
+                inv_r,
+            );
+            let (mj, inv_mj, pressure_j) = (
+                gather(|p| p.mass),
+                gather(|p| p.inv_mass),
+                gather(|p| p.pressure),
+            );
+            let positive = |t: f64x4| t.simd_gt(zero).select(t, zero);
             // From the Lagrangian with h set by ρ̃: a_i = −(g / 2ρ*) Σ_j m_j
             // [(1 − ψ̃_i min(m_i / m_j, 1)) ∇W(h_i) + (1 − ψ̃_j min(m_j / m_i, 1)) ∇W(h_j)],
             // Σ m_j (∇W(h_i) / Ω_i + ∇W(h_j) / Ω_j) where the masses are equal. Both weights
             // are the pair's, so the pair's forces stay opposite. g ψ̃ / 2ρ* = g / 2ρ* − P.
-            let pi = p_own + (half_g - p_own) * (1.0 - mi * nb.inv_mass).max(0.0);
-            let pj = nb.pressure + (half_g - nb.pressure) * (1.0 - mj * inv_mi).max(0.0);
-            let coef = mj * ((pi + 0.5 * pi_ij) * fi + (pj + 0.5 * pi_ij) * fj);
-            tx += coef * dx;
-            ty += coef * dy;
-            let bed_coef = dpd * nb.volume * (nb.bed_z - bi) * (pi * fi + pj * fj);
-            bx += bed_coef * dx;
-            by += bed_coef * dy;
+            let pi = p_own4 + (half_g4 - p_own4) * positive(f64x4::ONE - mi4 * inv_mj);
+            let pj = pressure_j + (half_g4 - pressure_j) * positive(f64x4::ONE - mj * inv_mi4);
+            let coef = mj * ((pi + half * pi_ij) * fi + (pj + half * pi_ij) * fj);
+            let volume_j = gather(|p| p.volume);
+            let bed_coef =
+                splat(dpd) * volume_j * (gather(|p| p.bed_z) - bi4) * (pi * fi + pj * fj);
             // M = Σ V_j (P_i ∇W(h_i) + P_j ∇W(h_j)): zero for a full kernel, pointing inward
             // where it is cut off.
-            let moment = nb.volume * (pi * fi + pj * fj);
-            mx += moment * dx;
-            my += moment * dy;
-            // (Not `f64::min`: see the signal speed above.)
-            let m_min = if mj < mi { mj } else { mi };
-            dr += m_min * (du * dx + dv * dy) * fi;
-            if shear_on {
-                // Λ_i · ∂D_i/∂x_i + Λ_j · ∂D_j/∂x_i of this pair (see `compute_shear`):
-                // ∂D/∂x = [∇W (e − D) + W ∂e/∂x] / t, e = e^{2iθ}, ∂θ/∂x_i = (−dy, dx) / r²,
-                // and W / t = w(q) / Σ w.
-                let (si, sj) = (&self.shear[i], &self.shear[j as usize]);
-                let inv_r2 = inv_r * inv_r;
-                let (ea, eb) = ((dx * dx - dy * dy) * inv_r2, 2.0 * dx * dy * inv_r2);
-                let wi = unit_w_of::<SHAPE>(r * at_i.inv_h());
-                let wj = unit_w_of::<SHAPE>(r * nb.inv_h);
-                let radial =
-                    |s: &ShearTerms| s.lambda_t[0] * ea + s.lambda_t[1] * eb - s.lambda_d_t;
-                let turn = |s: &ShearTerms| s.lambda_w[1] * ea - s.lambda_w[0] * eb;
-                let radial = radial(si) * fi + radial(sj) * fj;
-                let turn = 2.0 * inv_r2 * (wi * turn(si) + wj * turn(sj));
-                cx += radial * dx - turn * dy;
-                cy += radial * dy + turn * dx;
+            let moment = volume_j * (pi * fi + pj * fj);
+            let m_min = mj.simd_lt(mi4).select(mj, mi4);
+            // The gradient pass pruned the MUSCL lists to these pairs already. A pair left out
+            // adds +0, which leaves a sum that started at +0 as it is.
+            let terms = [
+                coef * dx,
+                coef * dy,
+                bed_coef * dx,
+                bed_coef * dy,
+                moment * dx,
+                moment * dy,
+                m_min * (du * dx + dv * dy) * fi,
+            ]
+            .map(f64x4::to_array);
+            // The gradient pass pruned the MUSCL lists to these pairs already.
+            let interacts = if MUSCL {
+                u32::MAX
+            } else {
+                let two = splat(2.0);
+                let outside = r.simd_ge(two * hi4) & r.simd_ge(two * hj);
+                !(r.simd_eq(zero) | outside).to_bitmask()
+            };
+            #[allow(clippy::needless_range_loop)]
+            for l in 0..lanes {
+                if interacts & (1 << l) == 0 {
+                    continue;
+                }
+                tx += terms[0][l];
+                ty += terms[1][l];
+                bx += terms[2][l];
+                by += terms[3][l];
+                mx += terms[4][l];
+                my += terms[5][l];
+                dr += terms[6][l];
             }
-            if stiff_on {
-                // −∂E/∂x_i through M_i and M_j: (V_j / h_i) [W(h_i) Q_i + f_i x_ij (x_ij · Q_i)]
-                // − (V_i / h_j) [W(h_j) Q_j + f_j x_ij (x_ij · Q_j)].
-                let qj = self.stiffness[j as usize];
-                let w_i = w_norm_i * unit_w_of::<SHAPE>(r * at_i.inv_h());
-                let w_j = nb.dw_norm / nb.inv_h * unit_w_of::<SHAPE>(r * nb.inv_h);
-                let (di, dj) = (dx * qi[0] + dy * qi[1], dx * qj[0] + dy * qj[1]);
-                let (si, sj) = (nb.volume * at_i.inv_h(), v_i * nb.inv_h);
-                kx += si * (w_i * qi[0] + fi * dx * di) - sj * (w_j * qj[0] + fj * dx * dj);
-                ky += si * (w_i * qi[1] + fi * dy * di) - sj * (w_j * qj[1] + fj * dy * dj);
+            let columns = base..base + LANES;
+            pair_dx[columns.clone()].copy_from_slice(dx.as_array());
+            pair_dy[columns.clone()].copy_from_slice(dy.as_array());
+            distance[columns.clone()].copy_from_slice(r.as_array());
+            inv_distance[columns.clone()].copy_from_slice(inv_r.as_array());
+            factor_i[columns.clone()].copy_from_slice(fi.as_array());
+            factor_j[columns].copy_from_slice(fj.as_array());
+        }
+        let (distance, pair_dx, pair_dy) =
+            (&distance[..count], &pair_dx[..count], &pair_dy[..count]);
+        if !self.shear.is_empty() || !self.stiffness.is_empty() {
+            let (stiffness, shear) = self.optional_pair_terms::<MUSCL, SHAPE>(
+                i,
+                list,
+                (pair_dx, pair_dy),
+                (distance, &inv_distance[..count]),
+                (&factor_i[..count], &factor_j[..count]),
+            );
+            if !self.stiffness.is_empty() {
+                // a = F / m, and the pass returns −t.
+                tx -= stiffness[0] * inv_mi;
+                ty -= stiffness[1] * inv_mi;
             }
-        }
-        if stiff_on {
-            // a = F / m, and the pass returns −t.
-            tx -= kx * inv_mi;
-            ty -= ky * inv_mi;
-        }
-        if shear_on {
-            // F = −∂V/∂x = c (g / 2ρ*) Σ Λ · ∂D/∂x; t = −F / m.
-            tx -= self.shear_c * cx * inv_mi;
-            ty -= self.shear_c * cy * inv_mi;
+            if !self.shear.is_empty() {
+                // F = −∂V/∂x = c (g / 2ρ*) Σ Λ · ∂D/∂x; t = −F / m.
+                tx -= self.shear_c * shear[0] * inv_mi;
+                ty -= self.shear_c * shear[1] * inv_mi;
+            }
         }
 
         let b = &bed[i];
@@ -2287,6 +2313,74 @@ impl ForceInputs<'_> {
         let (nx, ny) = (tx + bx - rx, ty + by - ry);
         let correction = (curvature - (nx * sx + ny * sy)) / (1.0 + slope2);
         (-nx - correction * sx, -ny - correction * sy, dr)
+    }
+
+    /// The optional pairs' terms of the force pass, over the columns its lanes wrote: the
+    /// stiffness's Σ (its force, before 1 / m) and the lattice-shear correction's Σ Λ · ∂D/∂x
+    /// ([0, 0] for an option that is off).
+    #[inline(never)]
+    fn optional_pair_terms<const MUSCL: bool, const SHAPE: u8>(
+        &self,
+        i: usize,
+        list: &[u32],
+        (pair_dx, pair_dy): (&[f64], &[f64]),
+        (distance, inv_distance): (&[f64], &[f64]),
+        (factor_i, factor_j): (&[f64], &[f64]),
+    ) -> ([f64; 2], [f64; 2]) {
+        let points = self.points;
+        let me = &points[i];
+        let hi = me.h;
+        let at_i = self.kernel.at(hi);
+        let shear_on = !self.shear.is_empty();
+        let (mut cx, mut cy) = (0.0, 0.0);
+        let stiff_on = !self.stiffness.is_empty();
+        let (mut kx, mut ky) = (0.0, 0.0);
+        let (qi, w_norm_i, v_i) = if stiff_on {
+            (self.stiffness[i], at_i.dw_norm() / at_i.inv_h(), me.volume)
+        } else {
+            ([0.0; 2], 0.0, 0.0)
+        };
+        for (k, &j) in list.iter().enumerate() {
+            let nb = &points[j as usize];
+            let r = distance[k];
+            let hj = nb.h;
+            // The gradient pass pruned the MUSCL lists to these pairs already.
+            if !MUSCL && (r == 0.0 || (r >= 2.0 * hi && r >= 2.0 * hj)) {
+                continue;
+            }
+            let (dx, dy) = (pair_dx[k], pair_dy[k]);
+            let inv_r = inv_distance[k];
+            let (fi, fj) = (factor_i[k], factor_j[k]);
+            if shear_on {
+                // Λ_i · ∂D_i/∂x_i + Λ_j · ∂D_j/∂x_i of this pair (see `compute_shear`):
+                // ∂D/∂x = [∇W (e − D) + W ∂e/∂x] / t, e = e^{2iθ}, ∂θ/∂x_i = (−dy, dx) / r²,
+                // and W / t = w(q) / Σ w.
+                let (si, sj) = (&self.shear[i], &self.shear[j as usize]);
+                let inv_r2 = inv_r * inv_r;
+                let (ea, eb) = ((dx * dx - dy * dy) * inv_r2, 2.0 * dx * dy * inv_r2);
+                let wi = unit_w_of::<SHAPE>(r * at_i.inv_h());
+                let wj = unit_w_of::<SHAPE>(r * nb.inv_h);
+                let radial =
+                    |s: &ShearTerms| s.lambda_t[0] * ea + s.lambda_t[1] * eb - s.lambda_d_t;
+                let turn = |s: &ShearTerms| s.lambda_w[1] * ea - s.lambda_w[0] * eb;
+                let radial = radial(si) * fi + radial(sj) * fj;
+                let turn = 2.0 * inv_r2 * (wi * turn(si) + wj * turn(sj));
+                cx += radial * dx - turn * dy;
+                cy += radial * dy + turn * dx;
+            }
+            if stiff_on {
+                // −∂E/∂x_i through M_i and M_j: (V_j / h_i) [W(h_i) Q_i + f_i x_ij (x_ij · Q_i)]
+                // − (V_i / h_j) [W(h_j) Q_j + f_j x_ij (x_ij · Q_j)].
+                let qj = self.stiffness[j as usize];
+                let w_i = w_norm_i * unit_w_of::<SHAPE>(r * at_i.inv_h());
+                let w_j = nb.dw_norm / nb.inv_h * unit_w_of::<SHAPE>(r * nb.inv_h);
+                let (di, dj) = (dx * qi[0] + dy * qi[1], dx * qj[0] + dy * qj[1]);
+                let (si, sj) = (nb.volume * at_i.inv_h(), v_i * nb.inv_h);
+                kx += si * (w_i * qi[0] + fi * dx * di) - sj * (w_j * qj[0] + fj * dx * dj);
+                ky += si * (w_i * qi[1] + fi * dy * di) - sj * (w_j * qj[1] + fj * dy * dj);
+            }
+        }
+        ([kx, ky], [cx, cy])
     }
 
     /// The acceleration that relaxes a completed edge particle's velocity towards the kernel
@@ -2527,19 +2621,19 @@ thread_local! {
     static FORCE_PAIRS: std::cell::RefCell<ForcePairs> = std::cell::RefCell::new(ForcePairs::default());
 }
 
-/// One particle's pairs in the force pass (see `ForceInputs::at`): the buffers only grow.
+/// One particle's pairs in the force pass (see `ForceInputs::at`), in columns its lanes write
+/// and the edge tests and optional terms read: the buffers only grow.
 #[derive(Debug, Default)]
 struct ForcePairs {
     dx: Vec<f64>,
     dy: Vec<f64>,
-    /// r², then r.
+    /// r.
     distance: Vec<f64>,
-    /// The mean density (MUSCL), then 1 / r.
+    /// 1 / r.
     inv_distance: Vec<f64>,
-    /// The stabilisation term Π_ij (MUSCL: its numerator until sweep 2).
-    stabilisation: Vec<f64>,
-    /// MUSCL: r² + η², under the root in Π_ij's denominator.
-    denominator: Vec<f64>,
+    /// ∂W/∂r / r at h_i and at h_j.
+    factor_i: Vec<f64>,
+    factor_j: Vec<f64>,
 }
 
 impl ForcePairs {
@@ -2550,8 +2644,8 @@ impl ForcePairs {
                 &mut self.dy,
                 &mut self.distance,
                 &mut self.inv_distance,
-                &mut self.stabilisation,
-                &mut self.denominator,
+                &mut self.factor_i,
+                &mut self.factor_j,
             ] {
                 v.resize(count, 0.0);
             }
