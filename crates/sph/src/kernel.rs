@@ -241,6 +241,47 @@ impl KernelAt {
         }
     }
 
+    /// [`Self::w_and_dw`] on four distances at once, lane by lane the same operations in the
+    /// same order (so the same bits; a lane's select is the scalar's branch).
+    #[inline(always)]
+    pub fn w_and_dw_lanes(&self, r: f64x4) -> (f64x4, f64x4) {
+        let splat = f64x4::splat;
+        let q = r * splat(self.inv_h);
+        let (w_norm, dw_norm) = (splat(self.w_norm), splat(self.dw_norm));
+        let zero = f64x4::ZERO;
+        let positive = |t: f64x4| t.simd_gt(zero).select(t, zero);
+        match self.shape {
+            Shape::CubicSpline => {
+                let t = positive(splat(2.0) - q);
+                let inner_w = w_norm * (f64x4::ONE - q * q * (splat(1.5) - splat(0.75) * q));
+                let inner_dw = dw_norm * (q * (splat(2.25) * q - splat(3.0)));
+                let outer_w = w_norm * splat(0.25) * t * t * t;
+                let outer_dw = dw_norm * (splat(-0.75) * t * t);
+                let inner = q.simd_le(f64x4::ONE);
+                (
+                    inner.select(inner_w, outer_w),
+                    inner.select(inner_dw, outer_dw),
+                )
+            }
+            Shape::Wendland1d => {
+                let t = positive(f64x4::ONE - f64x4::HALF * q);
+                let t2 = t * t;
+                (
+                    w_norm * t2 * t * (splat(1.5) * q + f64x4::ONE),
+                    dw_norm * (splat(-3.0) * q * t2),
+                )
+            }
+            Shape::Wendland2d => {
+                let t = positive(f64x4::ONE - f64x4::HALF * q);
+                let t3 = t * t * t;
+                (
+                    w_norm * t3 * t * (splat(2.0) * q + f64x4::ONE),
+                    dw_norm * (splat(-5.0) * q * t3),
+                )
+            }
+        }
+    }
+
     /// ∂W/∂r / r at distance r > 0 (zero outside the support): the factor of x_ij in ∇W.
     #[inline(always)]
     pub fn dw_dr_over_r(&self, r: f64, inv_r: f64) -> f64 {

@@ -1921,7 +1921,7 @@ impl DensityInputs<'_> {
     /// Particle i's density, smoothing length, pressure term, force bed and rate factor, from
     /// the warm start `warm` of ρ̃, with a per-thread buffer of its pairs.
     #[inline(always)]
-    fn at(&self, i: usize, warm: f64, buffer: &mut Vec<(f64, f64, f64, f64)>) -> DensityOut {
+    fn at(&self, i: usize, warm: f64, buffer: &mut DensityPairs) -> DensityOut {
         let p = self.params;
         let dim = p.dim as f64;
         let (x, y, mass, bed_z, slope) = (self.x, self.y, self.mass, self.bed_z, self.slope);
@@ -1936,29 +1936,55 @@ impl DensityInputs<'_> {
         // Every candidate is written and the write position advances only for those within
         // reach (nearly all): no `push` and its capacity test.
         let list = self.lists.of(i);
-        if buffer.len() < list.len() {
-            buffer.resize(list.len(), (0.0, 0.0, 0.0, 0.0));
-        }
-        let slots = &mut buffer[..list.len()];
-        let mut kept = 0;
-        for &j in list {
-            let j = j as usize;
-            let (rx, ry) = (x[j] - xi, y[j] - yi);
-            let r = norm(rx, ry);
+        let count = list.len();
+        buffer.resize(count.next_multiple_of(LANES));
+        let DensityPairs {
+            distance,
+            mass: pair_mass,
+            mass_min,
+            departure: pair_departure,
+        } = buffer;
+        let splat = f64x4::splat;
+        let (zero, xi4, yi4, mi4, reach4) =
+            (f64x4::ZERO, splat(xi), splat(yi), splat(mi), splat(reach));
+        // Four pairs at a time, into columns. A pair beyond reach (and a spare lane of the
+        // last group) is given zero mass: its terms are then ±0, which leave the sums as they
+        // are, so the bits are those of leaving it out. (Leaving it out compacted the columns
+        // at a position that waited on each pair's square root.)
+        for base in (0..count).step_by(LANES) {
+            let lanes = (count - base).min(LANES);
+            let js: [usize; LANES] =
+                std::array::from_fn(|l| list[base + l.min(lanes - 1)] as usize);
+            let (rx, ry) = (
+                f64x4::from_array(js.map(|j| x[j])) - xi4,
+                f64x4::from_array(js.map(|j| y[j])) - yi4,
+            );
+            let r = (rx * rx + ry * ry).sqrt();
+            let mj = f64x4::from_array(js.map(|j| mass[j]));
+            let spare =
+                f64x4::from_array(std::array::from_fn(|l| if l < lanes { 0.0 } else { 1.0 }));
+            let counted = r.simd_lt(reach4) & spare.simd_eq(zero);
             // The bed's departure from what the two slopes predict (zero for any quadratic
             // bed; see `complete_force_bed`).
             let departure = if smooth_bed {
-                let [tx, ty] = slope.get(j).copied().unwrap_or([sx, sy]);
-                bed_z[j] - bi - 0.5 * ((sx + tx) * rx + (sy + ty) * ry)
+                let [tx, ty] = [0, 1].map(|c| {
+                    f64x4::from_array(js.map(|j| slope.get(j).map_or([sx, sy][c], |s| s[c])))
+                });
+                let (sx4, sy4) = (splat(sx), splat(sy));
+                f64x4::from_array(js.map(|j| bed_z[j]))
+                    - splat(bi)
+                    - f64x4::HALF * ((sx4 + tx) * rx + (sy4 + ty) * ry)
             } else {
-                0.0
+                zero
             };
-            // (Not `f64::min`: see `between`.)
-            let m_min = if mass[j] < mi { mass[j] } else { mi };
-            slots[kept] = (r, mass[j], m_min, departure);
-            kept += (r < reach) as usize;
+            let columns = base..base + LANES;
+            distance[columns.clone()].copy_from_slice(r.as_array());
+            pair_mass[columns.clone()].copy_from_slice(counted.select(mj, zero).as_array());
+            let m_min = mj.simd_lt(mi4).select(mj, mi4);
+            mass_min[columns.clone()].copy_from_slice(counted.select(m_min, zero).as_array());
+            pair_departure[columns].copy_from_slice(departure.as_array());
         }
-        let pairs = &slots[..kept];
+        let groups = count.next_multiple_of(LANES);
         // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
         // (constant / ρ̃)^(1/D); the density ρ = Σ m_j W(h) at the same h.
         let mut smoothing = warm;
@@ -1966,6 +1992,9 @@ impl DensityInputs<'_> {
         let (mut smoothing_sum, mut smoothing_alpha);
         let (mut sum, mut alpha, mut departure);
         let mut iterations = 0;
+        let load = |column: &[f64], base: usize| {
+            f64x4::from_array(column[base..base + LANES].try_into().expect("a lane group"))
+        };
         loop {
             h = smoothing_length_of(p, self.constant[i], smoothing)
                 .min(h_limit)
@@ -1973,14 +2002,28 @@ impl DensityInputs<'_> {
             let at = self.kernel.at(h);
             (smoothing_sum, smoothing_alpha) = (0.0, 0.0);
             (sum, alpha, departure) = (0.0, 0.0, 0.0);
-            // Beyond the support W and ∂W/∂r are zero: no test per pair.
-            for &(r, m, m_min, delta) in pairs {
-                let (w, dw) = at.w_and_dw(r);
-                smoothing_sum += m_min * w;
-                smoothing_alpha -= m_min * r * dw;
-                sum += m * w;
-                alpha -= m * r * dw;
-                departure += m * w * delta;
+            // Beyond the support W and ∂W/∂r are zero: no test per pair. Four pairs at a
+            // time, summed in list order: the bits of one pair at a time.
+            for base in (0..groups).step_by(LANES) {
+                let r = load(distance, base);
+                let (m, m_min) = (load(pair_mass, base), load(mass_min, base));
+                let (w, dw) = at.w_and_dw_lanes(r);
+                let terms = [
+                    m_min * w,
+                    m_min * r * dw,
+                    m * w,
+                    m * r * dw,
+                    m * w * load(pair_departure, base),
+                ]
+                .map(f64x4::to_array);
+                #[allow(clippy::needless_range_loop)]
+                for l in 0..LANES {
+                    smoothing_sum += terms[0][l];
+                    smoothing_alpha -= terms[1][l];
+                    sum += terms[2][l];
+                    alpha -= terms[3][l];
+                    departure += terms[4][l];
+                }
             }
             iterations += 1;
             let residual = smoothing - smoothing_sum;
@@ -2615,10 +2658,37 @@ const PLANE_ROUNDING_M: f64 = 1e-12;
 const SLOPE_CAP: f64 = 10.0;
 
 thread_local! {
-    /// Per-thread buffer of (distance, mass, bed departure) per pair for the density iterations.
-    static PAIRS: std::cell::RefCell<Vec<(f64, f64, f64, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// Per-thread columns of the pairs for the density iterations.
+    static PAIRS: std::cell::RefCell<DensityPairs> = std::cell::RefCell::new(DensityPairs::default());
     /// Per-thread per-pair scratch of the force pass.
     static FORCE_PAIRS: std::cell::RefCell<ForcePairs> = std::cell::RefCell::new(ForcePairs::default());
+}
+
+/// One particle's pairs in the density iterations (see `DensityInputs::at`), in columns that
+/// the lanes load: the buffers only grow.
+#[derive(Debug, Default)]
+struct DensityPairs {
+    distance: Vec<f64>,
+    mass: Vec<f64>,
+    /// min(m_i, m_j).
+    mass_min: Vec<f64>,
+    /// The bed's departure from the two slopes' prediction.
+    departure: Vec<f64>,
+}
+
+impl DensityPairs {
+    fn resize(&mut self, count: usize) {
+        if self.distance.len() < count {
+            for v in [
+                &mut self.distance,
+                &mut self.mass,
+                &mut self.mass_min,
+                &mut self.departure,
+            ] {
+                v.resize(count, 0.0);
+            }
+        }
+    }
 }
 
 /// One particle's pairs in the force pass (see `ForceInputs::at`), in columns its lanes write
