@@ -1933,8 +1933,6 @@ impl DensityInputs<'_> {
         let reach = 2.0 * h_limit;
         let (xi, yi, bi, mi) = (x[i], y[i], bed_z[i], mass[i]);
         let [sx, sy] = if smooth_bed { slope[i] } else { [0.0; 2] };
-        // Every candidate is written and the write position advances only for those within
-        // reach (nearly all): no `push` and its capacity test.
         let list = self.lists.of(i);
         let count = list.len();
         buffer.resize(count.next_multiple_of(LANES));
@@ -2114,11 +2112,9 @@ impl ForceInputs<'_> {
             });
     }
 
-    /// The pair loop in three sweeps over a per-thread scratch: gather what the divisions and
-    /// square roots need, take them all in one loop without dependences between pairs (the
-    /// compiler vectorises it, where one pair at a time left the loop waiting on each pair's
-    /// chain of square root and division), then sum the forces. Same operations in the same
-    /// order as one fused loop, so the same bits.
+    /// The pair loop, four pairs at a time in vector lanes (one pair at a time left the loop
+    /// waiting on each pair's chain of square roots and divisions), over a per-thread scratch
+    /// of the columns that the edge tests and the optional terms read again.
     #[inline(always)]
     fn at<const MUSCL: bool, const SHAPE: u8>(&self, i: usize) -> (f64, f64, f64) {
         FORCE_PAIRS.with_borrow_mut(|scratch| self.at_with::<MUSCL, SHAPE>(i, scratch))
