@@ -2674,15 +2674,21 @@ struct DensityPairs {
 
 impl DensityPairs {
     fn resize(&mut self, count: usize) {
-        if self.distance.len() < count {
-            for v in [
-                &mut self.distance,
-                &mut self.mass,
-                &mut self.mass_min,
-                &mut self.departure,
-            ] {
-                v.resize(count, 0.0);
-            }
+        let columns = [
+            &mut self.distance,
+            &mut self.mass,
+            &mut self.mass_min,
+            &mut self.departure,
+        ];
+        grow_columns(columns, count);
+    }
+}
+
+/// Grow each column of a per-thread pair scratch to at least `count` entries (they only grow).
+fn grow_columns<const N: usize>(columns: [&mut Vec<f64>; N], count: usize) {
+    for column in columns {
+        if column.len() < count {
+            column.resize(count, 0.0);
         }
     }
 }
@@ -2704,18 +2710,15 @@ struct ForcePairs {
 
 impl ForcePairs {
     fn resize(&mut self, count: usize) {
-        if self.dx.len() < count {
-            for v in [
-                &mut self.dx,
-                &mut self.dy,
-                &mut self.distance,
-                &mut self.inv_distance,
-                &mut self.factor_i,
-                &mut self.factor_j,
-            ] {
-                v.resize(count, 0.0);
-            }
-        }
+        let columns = [
+            &mut self.dx,
+            &mut self.dy,
+            &mut self.distance,
+            &mut self.inv_distance,
+            &mut self.factor_i,
+            &mut self.factor_j,
+        ];
+        grow_columns(columns, count);
     }
 }
 
