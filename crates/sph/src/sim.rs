@@ -2231,8 +2231,6 @@ impl ForceInputs<'_> {
             // where it is cut off.
             let moment = volume_j * (pi * fi + pj * fj);
             let m_min = mj.simd_lt(mi4).select(mj, mi4);
-            // The gradient pass pruned the MUSCL lists to these pairs already. A pair left out
-            // adds +0, which leaves a sum that started at +0 as it is.
             let terms = [
                 coef * dx,
                 coef * dy,
