@@ -8,6 +8,7 @@
 //! and the water keeps an even arrangement. That is what a 2D level edge's trail needs in a long
 //! M1 run (BENCHMARKS.md, session 16).
 
+use crate::lanes::positive;
 use floodsph_scenario::KernelShape;
 use wide::f64x4;
 
@@ -248,8 +249,6 @@ impl KernelAt {
         let splat = f64x4::splat;
         let q = r * splat(self.inv_h);
         let (w_norm, dw_norm) = (splat(self.w_norm), splat(self.dw_norm));
-        let zero = f64x4::ZERO;
-        let positive = |t: f64x4| t.simd_gt(zero).select(t, zero);
         match self.shape {
             Shape::CubicSpline => {
                 let t = positive(splat(2.0) - q);
@@ -366,8 +365,6 @@ pub fn gradient_factor_lanes<const SHAPE: u8>(
     inv_r: f64x4,
 ) -> f64x4 {
     let q = r * inv_h;
-    let zero = f64x4::ZERO;
-    let positive = |t: f64x4| t.simd_gt(zero).select(t, zero);
     let f = match Shape::of_code(SHAPE) {
         Shape::CubicSpline => {
             let t = positive(f64x4::splat(2.0) - q);

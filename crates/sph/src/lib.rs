@@ -6,6 +6,7 @@
 mod bed;
 mod boundaries;
 mod kernel;
+mod lanes;
 mod neighbours;
 mod observe;
 mod setup;

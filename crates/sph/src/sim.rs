@@ -13,6 +13,7 @@ use crate::boundaries::{OpenBoundaries, PointState};
 use crate::kernel::{
     gradient_factor_lanes, unit_w_of, Kernel, Shape, CUBIC_SPLINE, WENDLAND_1D, WENDLAND_2D,
 };
+use crate::lanes::{self, LANES};
 use crate::neighbours::{CellGrid, NeighbourLists, PointIndex, SupportCover, CHUNK};
 use crate::walls::{Domain, Mirror, Walls, MAX_GHOSTS_PER_PARTICLE};
 use floodsph_results::PassWall;
@@ -20,9 +21,6 @@ use floodsph_scenario::{KernelShape, ManningField, Prepared, Stabilization};
 use rayon::prelude::*;
 use std::time::Instant;
 use wide::f64x4;
-
-/// Pairs per lane group of the force pass (f64x4).
-const LANES: usize = 4;
 
 pub const GRAVITY: f64 = 9.81;
 pub const WATER_DENSITY: f64 = 1000.0;
@@ -1821,10 +1819,9 @@ fn velocity_gradients<const SHAPE: u8>(
                 let count = list.len();
                 let mut kept = 0;
                 for base in (0..count).step_by(LANES) {
-                    let lanes = (count - base).min(LANES);
-                    let js: [u32; LANES] = std::array::from_fn(|l| list[base + l.min(lanes - 1)]);
+                    let (js, filled) = lanes::group(list, base);
                     let nb = js.map(|j| &points[j as usize]);
-                    let gather = |field: fn(&PairPoint) -> f64| f64x4::from_array(nb.map(field));
+                    let gather = |field: fn(&PairPoint) -> f64| lanes::gather(nb, field);
                     let (dx, dy) = (xi - gather(|p| p.x), yi - gather(|p| p.y));
                     let r = (dx * dx + dy * dy).sqrt();
                     let inv_r = f64x4::ONE / r;
@@ -1847,7 +1844,7 @@ fn velocity_gradients<const SHAPE: u8>(
                         v * dv * wy,
                     ]
                     .map(|t| inside.select(t, zero).to_array());
-                    for (l, &j) in js[..lanes].iter().enumerate() {
+                    for (l, &j) in js[..filled].iter().enumerate() {
                         b[0] -= terms[0][l];
                         b[1] -= terms[1][l];
                         b[2] -= terms[2][l];
@@ -1950,18 +1947,15 @@ impl DensityInputs<'_> {
         // are, so the bits are those of leaving it out. (Leaving it out compacted the columns
         // at a position that waited on each pair's square root.)
         for base in (0..count).step_by(LANES) {
-            let lanes = (count - base).min(LANES);
-            let js: [usize; LANES] =
-                std::array::from_fn(|l| list[base + l.min(lanes - 1)] as usize);
+            let (js, filled) = lanes::group(list, base);
+            let js = js.map(|j| j as usize);
             let (rx, ry) = (
-                f64x4::from_array(js.map(|j| x[j])) - xi4,
-                f64x4::from_array(js.map(|j| y[j])) - yi4,
+                lanes::gather_column(x, js) - xi4,
+                lanes::gather_column(y, js) - yi4,
             );
             let r = (rx * rx + ry * ry).sqrt();
-            let mj = f64x4::from_array(js.map(|j| mass[j]));
-            let spare =
-                f64x4::from_array(std::array::from_fn(|l| if l < lanes { 0.0 } else { 1.0 }));
-            let counted = r.simd_lt(reach4) & spare.simd_eq(zero);
+            let mj = lanes::gather_column(mass, js);
+            let counted = r.simd_lt(reach4) & lanes::real(filled);
             // The bed's departure from what the two slopes predict (zero for any quadratic
             // bed; see `complete_force_bed`).
             let departure = if smooth_bed {
@@ -1969,18 +1963,17 @@ impl DensityInputs<'_> {
                     f64x4::from_array(js.map(|j| slope.get(j).map_or([sx, sy][c], |s| s[c])))
                 });
                 let (sx4, sy4) = (splat(sx), splat(sy));
-                f64x4::from_array(js.map(|j| bed_z[j]))
+                lanes::gather_column(bed_z, js)
                     - splat(bi)
                     - f64x4::HALF * ((sx4 + tx) * rx + (sy4 + ty) * ry)
             } else {
                 zero
             };
-            let columns = base..base + LANES;
-            distance[columns.clone()].copy_from_slice(r.as_array());
-            pair_mass[columns.clone()].copy_from_slice(counted.select(mj, zero).as_array());
             let m_min = mj.simd_lt(mi4).select(mj, mi4);
-            mass_min[columns.clone()].copy_from_slice(counted.select(m_min, zero).as_array());
-            pair_departure[columns].copy_from_slice(departure.as_array());
+            lanes::store(distance, base, r);
+            lanes::store(pair_mass, base, counted.select(mj, zero));
+            lanes::store(mass_min, base, counted.select(m_min, zero));
+            lanes::store(pair_departure, base, departure);
         }
         let groups = count.next_multiple_of(LANES);
         // Newton–Raphson on the smoothing density ρ̃ = Σ min(m_i, m_j) W(h), h =
@@ -1990,9 +1983,6 @@ impl DensityInputs<'_> {
         let (mut smoothing_sum, mut smoothing_alpha);
         let (mut sum, mut alpha, mut departure);
         let mut iterations = 0;
-        let load = |column: &[f64], base: usize| {
-            f64x4::from_array(column[base..base + LANES].try_into().expect("a lane group"))
-        };
         loop {
             h = smoothing_length_of(p, self.constant[i], smoothing)
                 .min(h_limit)
@@ -2003,15 +1993,15 @@ impl DensityInputs<'_> {
             // Beyond the support W and ∂W/∂r are zero: no test per pair. Four pairs at a
             // time, summed in list order: the bits of one pair at a time.
             for base in (0..groups).step_by(LANES) {
-                let r = load(distance, base);
-                let (m, m_min) = (load(pair_mass, base), load(mass_min, base));
+                let r = lanes::load(distance, base);
+                let (m, m_min) = (lanes::load(pair_mass, base), lanes::load(mass_min, base));
                 let (w, dw) = at.w_and_dw_lanes(r);
                 let terms = [
                     m_min * w,
                     m_min * r * dw,
                     m * w,
                     m * r * dw,
-                    m * w * load(pair_departure, base),
+                    m * w * lanes::load(pair_departure, base),
                 ]
                 .map(f64x4::to_array);
                 #[allow(clippy::needless_range_loop)]
@@ -2161,11 +2151,10 @@ impl ForceInputs<'_> {
         // sums then take the lanes in list order, so the bits are those of one pair at a time.
         // The last group repeats the last neighbour in its spare lanes, which are not summed.
         for base in (0..count).step_by(LANES) {
-            let lanes = (count - base).min(LANES);
-            let js: [usize; LANES] =
-                std::array::from_fn(|l| list[base + l.min(lanes - 1)] as usize);
+            let (js, filled) = lanes::group(list, base);
+            let js = js.map(|j| j as usize);
             let nb = js.map(|j| &points[j]);
-            let gather = |field: fn(&PairPoint) -> f64| f64x4::from_array(nb.map(field));
+            let gather = |field: fn(&PairPoint) -> f64| lanes::gather(nb, field);
             let (dx, dy) = (xi4 - gather(|p| p.x), yi4 - gather(|p| p.y));
             let r2 = dx * dx + dy * dy;
             let hj = gather(|p| p.h);
@@ -2216,7 +2205,7 @@ impl ForceInputs<'_> {
                 gather(|p| p.inv_mass),
                 gather(|p| p.pressure),
             );
-            let positive = |t: f64x4| t.simd_gt(zero).select(t, zero);
+            let positive = lanes::positive;
             // From the Lagrangian with h set by ρ̃: a_i = −(g / 2ρ*) Σ_j m_j
             // [(1 − ψ̃_i min(m_i / m_j, 1)) ∇W(h_i) + (1 − ψ̃_j min(m_j / m_i, 1)) ∇W(h_j)],
             // Σ m_j (∇W(h_i) / Ω_i + ∇W(h_j) / Ω_j) where the masses are equal. Both weights
@@ -2250,7 +2239,7 @@ impl ForceInputs<'_> {
                 !(r.simd_eq(zero) | outside).to_bitmask()
             };
             #[allow(clippy::needless_range_loop)]
-            for l in 0..lanes {
+            for l in 0..filled {
                 if interacts & (1 << l) == 0 {
                     continue;
                 }
@@ -2262,13 +2251,16 @@ impl ForceInputs<'_> {
                 my += terms[5][l];
                 dr += terms[6][l];
             }
-            let columns = base..base + LANES;
-            pair_dx[columns.clone()].copy_from_slice(dx.as_array());
-            pair_dy[columns.clone()].copy_from_slice(dy.as_array());
-            distance[columns.clone()].copy_from_slice(r.as_array());
-            inv_distance[columns.clone()].copy_from_slice(inv_r.as_array());
-            factor_i[columns.clone()].copy_from_slice(fi.as_array());
-            factor_j[columns].copy_from_slice(fj.as_array());
+            for (column, v) in [
+                (&mut *pair_dx, dx),
+                (&mut *pair_dy, dy),
+                (&mut *distance, r),
+                (&mut *inv_distance, inv_r),
+                (&mut *factor_i, fi),
+                (&mut *factor_j, fj),
+            ] {
+                lanes::store(column, base, v);
+            }
         }
         let (distance, pair_dx, pair_dy) =
             (&distance[..count], &pair_dx[..count], &pair_dy[..count]);
